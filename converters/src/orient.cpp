@@ -1,0 +1,68 @@
+// orient.cpp — signed volumes, re-orientation of inverted tets, degenerate-tet bookkeeping.
+#include <algorithm>
+#include <cmath>
+
+#include "metacell/converters.hpp"
+
+namespace metacell {
+
+double signed_volume6(const std::array<double, 3>& a, const std::array<double, 3>& b,
+                      const std::array<double, 3>& c, const std::array<double, 3>& d) {
+  const double bx = b[0] - a[0], by = b[1] - a[1], bz = b[2] - a[2];
+  const double cx = c[0] - a[0], cy = c[1] - a[1], cz = c[2] - a[2];
+  const double dx = d[0] - a[0], dy = d[1] - a[1], dz = d[2] - a[2];
+  return bx * (cy * dz - cz * dy) - by * (cx * dz - cz * dx) + bz * (cx * dy - cy * dx);
+}
+
+namespace {
+
+bool has_repeated_vertex(const std::array<std::int64_t, 4>& t) {
+  return t[0] == t[1] || t[0] == t[2] || t[0] == t[3] || t[1] == t[2] || t[1] == t[3] || t[2] == t[3];
+}
+
+double longest_edge(const TetMesh& mesh, const std::array<std::int64_t, 4>& t) {
+  double longest2 = 0;
+  for (int u = 0; u < 4; ++u)
+    for (int v = u + 1; v < 4; ++v) {
+      const auto& p = mesh.points[static_cast<std::size_t>(t[u])];
+      const auto& q = mesh.points[static_cast<std::size_t>(t[v])];
+      const double dx = p[0] - q[0], dy = p[1] - q[1], dz = p[2] - q[2];
+      longest2 = std::max(longest2, dx * dx + dy * dy + dz * dz);
+    }
+  return std::sqrt(longest2);
+}
+
+}  // namespace
+
+// A tet counts as zero-volume when |6V| <= 1e-14 * L^3 (L = its longest edge): below that the
+// sign of the double-precision determinant is round-off, not geometry, so it cannot be oriented
+// meaningfully. This depends only on the tet's own coordinates, hence is deterministic. Such tets
+// are kept as they are (they contour and render to nothing, and dropping them could open holes in
+// a mesh whose neighbours reference their faces). Tets with a repeated vertex (collapsed by point
+// merging) are removed; they are zero-volume too and are counted in both counters.
+void orient_and_classify(TetMesh& mesh, ConversionReport& report) {
+  constexpr double kRelativeZeroVolume = 1e-14;
+  std::size_t kept = 0;
+  for (std::size_t t = 0; t < mesh.tets.size(); ++t) {
+    std::array<std::int64_t, 4> tet = mesh.tets[t];
+    if (has_repeated_vertex(tet)) {
+      ++report.degenerate_tets;
+      ++report.degenerate_tets_removed;
+      continue;
+    }
+    const auto& p = mesh.points;
+    const double volume6 = signed_volume6(p[static_cast<std::size_t>(tet[0])], p[static_cast<std::size_t>(tet[1])],
+                                          p[static_cast<std::size_t>(tet[2])], p[static_cast<std::size_t>(tet[3])]);
+    const double edge = longest_edge(mesh, tet);
+    if (std::abs(volume6) <= kRelativeZeroVolume * edge * edge * edge) {
+      ++report.degenerate_tets;
+    } else if (volume6 < 0) {
+      std::swap(tet[2], tet[3]);
+      ++report.inverted_tets;
+    }
+    mesh.tets[kept++] = tet;
+  }
+  mesh.tets.resize(kept);
+}
+
+}  // namespace metacell

@@ -1,0 +1,34 @@
+// pipeline.hpp — internal: pieces of convert() shared between its source files (not readers).
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "metacell/converters.hpp"
+
+namespace metacell::detail {
+
+// tetrahedralize() that also tells, for every tet, which input cell it came from (index into the
+// CellMesh's cell fields: unstructured cells first, then block cells in block order). Cell fields
+// are NOT carried: the caller averages them once the points are merged.
+TetMesh tetrahedralize_cells(const CellMesh& cells, ConversionReport& report,
+                             std::vector<std::int64_t>& tet_source_cell);
+
+// Volume-weighted average of per-tet values at the points: each tet gives |volume| * value to its
+// four vertices. Points touched only by zero-volume tets get the plain mean of those tets' values.
+std::vector<double> average_tet_values_to_points(const TetMesh& mesh, const std::vector<double>& tet_values);
+
+// Whether storing the points as float32 would lose precision (see convert.cpp for the rule).
+bool points_need_float64(const TetMesh& mesh);
+
+// Plot3D: whether a (single) file is a Plot3D grid, binary or ASCII; used to tell a Plot3D .xyz
+// grid from a scattered-points text .xyz.
+bool looks_like_plot3d_grid(const std::filesystem::path& file);
+
+// The Plot3D solution quantities stored as read (Density, MomentumX/Y/Z, StagnationEnergy); the
+// other Plot3D point fields are derived from them.
+bool is_plot3d_stored_field(const std::string& name);
+
+}  // namespace metacell::detail

@@ -1,0 +1,129 @@
+// surface_mesh.cpp — a closed triangle/polygon surface (STL, OBJ, PLY, OFF, .poly) meshed into
+// tetrahedra by TetGen, with a point field from an expression in x, y, z or the unsigned distance to
+// the input surface ("distance", the default).
+//
+// The surface is checked first (every edge used by exactly two faces) so an open or non-manifold
+// input gets a message naming the edge; TetGen then detects self-intersections itself (it throws an
+// int exit code, converted to an InputError here).
+#include <tetgen.h>
+
+#include <memory>
+
+#include "field_expression.hpp"
+#include "reader_support.hpp"
+#include "readers.hpp"
+#include "surface_distance.hpp"
+#include "surface_readers.hpp"
+
+namespace metacell::detail {
+namespace {
+
+namespace fs = std::filesystem;
+
+// tetgenio frees its arrays with delete[]: arrays made by make_unique<T[]> are released into it.
+template <class T>
+T* tetgen_array(std::size_t count) {
+  return std::make_unique<T[]>(count).release();
+}
+
+void fill_tetgen_input(const PolygonSurface& surface, tetgenio& in) {
+  in.firstnumber = 0;
+  in.numberofpoints = static_cast<int>(surface.points.size());
+  in.pointlist = tetgen_array<REAL>(3 * surface.points.size());
+  for (std::size_t p = 0; p < surface.points.size(); ++p)
+    for (int c = 0; c < 3; ++c) in.pointlist[3 * p + static_cast<std::size_t>(c)] = surface.points[p][static_cast<std::size_t>(c)];
+  in.numberoffacets = static_cast<int>(surface.faces.size());
+  in.facetlist = tetgen_array<tetgenio::facet>(surface.faces.size());
+  for (std::size_t f = 0; f < surface.faces.size(); ++f) {
+    tetgenio::facet& facet = in.facetlist[f];
+    tetgenio::init(&facet);
+    facet.numberofpolygons = 1;
+    facet.polygonlist = tetgen_array<tetgenio::polygon>(1);
+    tetgenio::polygon& polygon = facet.polygonlist[0];
+    tetgenio::init(&polygon);
+    polygon.numberofvertices = static_cast<int>(surface.faces[f].size());
+    polygon.vertexlist = tetgen_array<int>(surface.faces[f].size());
+    for (std::size_t k = 0; k < surface.faces[f].size(); ++k) polygon.vertexlist[k] = static_cast<int>(surface.faces[f][k]);
+  }
+  if (!surface.holes.empty()) {
+    in.numberofholes = static_cast<int>(surface.holes.size());
+    in.holelist = tetgen_array<REAL>(3 * surface.holes.size());
+    for (std::size_t h = 0; h < surface.holes.size(); ++h)
+      for (int c = 0; c < 3; ++c) in.holelist[3 * h + static_cast<std::size_t>(c)] = surface.holes[h][static_cast<std::size_t>(c)];
+  }
+}
+
+std::string tetgen_switches(const ConvertOptions& options) {
+  std::string switches = "pzQ";
+  if (options.tetgen_quality > 0) switches += "q" + std::to_string(options.tetgen_quality);
+  if (options.tetgen_max_volume > 0) switches += "a" + std::to_string(options.tetgen_max_volume);
+  return switches;
+}
+
+std::string tetgen_failure(int code) {
+  switch (code) {
+    case 1: return "TetGen ran out of memory";
+    case 2: return "TetGen hit an internal error";
+    case 3: return "the surface intersects itself (TetGen detected a self-intersection)";
+    case 4: return "the surface has a feature too small for TetGen's tolerance";
+    case 5: return "the surface has two nearly coincident facets";
+    case 10: return "TetGen rejected the input surface as invalid";
+    default: return "TetGen failed with exit code " + std::to_string(code);
+  }
+}
+
+void run_tetgen(const fs::path& file, const ConvertOptions& options, tetgenio& in, tetgenio& out) {
+  std::string switches = tetgen_switches(options);
+  try {
+    tetrahedralize(switches.data(), &in, &out);
+  } catch (int code) {
+    throw InputError(file, "surface (tetgen -" + switches + ")", tetgen_failure(code));
+  }
+  if (out.numberoftetrahedra <= 0) throw InputError(file, "surface", "TetGen produced no tetrahedra");
+}
+
+// The point field: options.fields[0] as an expression, or "distance" (also the default).
+PointField surface_field(const fs::path& file, const ConvertOptions& options, const PolygonSurface& surface,
+                         const std::vector<std::array<double, 3>>& points) {
+  const std::string name = options.fields.empty() ? "distance" : options.fields[0];
+  PointField field;
+  field.name = name;
+  field.was_float64 = true;
+  if (name == "distance") field.values = distance_to_surface(surface.points, triangulate_faces(surface), points);
+  else field.values = evaluate_expression(name, points, file);
+  return field;
+}
+
+}  // namespace
+
+CellMesh mesh_surface(const std::filesystem::path& file, const ConvertOptions& options, ConversionReport& report) {
+  const PolygonSurface surface = read_surface(file);
+  check_watertight(surface, file);
+  if (options.fields.size() > 1)
+    throw InputError(file, "fields", "a surface input takes one field (an expression in x, y, z, or \"distance\")");
+
+  tetgenio in, out;
+  fill_tetgen_input(surface, in);
+  run_tetgen(file, options, in, out);
+
+  CellMesh mesh;
+  mesh.points.resize(static_cast<std::size_t>(out.numberofpoints));
+  for (std::size_t p = 0; p < mesh.points.size(); ++p)
+    mesh.points[p] = {out.pointlist[3 * p], out.pointlist[3 * p + 1], out.pointlist[3 * p + 2]};
+  mesh.points_were_float64 = true;
+  const auto corners = static_cast<std::size_t>(out.numberofcorners);
+  for (std::size_t t = 0; t < static_cast<std::size_t>(out.numberoftetrahedra); ++t) {
+    const std::array<std::int64_t, 4> tet{out.tetrahedronlist[corners * t], out.tetrahedronlist[corners * t + 1],
+                                          out.tetrahedronlist[corners * t + 2], out.tetrahedronlist[corners * t + 3]};
+    io::append_cell(mesh, kTetra, tet);
+  }
+  mesh.point_fields.push_back(surface_field(file, options, surface, mesh.points));
+  report.reader = "surface-" + surface.format + "+tetgen";
+  report.notes.push_back("tetgen -" + tetgen_switches(options) + ": " + std::to_string(surface.points.size()) +
+                         " surface points, " + std::to_string(surface.faces.size()) + " faces -> " +
+                         std::to_string(out.numberofpoints) + " points, " + std::to_string(out.numberoftetrahedra) + " tets");
+  io::finish_cells(mesh, file, report);
+  return mesh;
+}
+
+}  // namespace metacell::detail

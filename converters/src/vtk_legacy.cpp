@@ -1,0 +1,582 @@
+// vtk_legacy.cpp — VTK legacy .vtk files, ASCII and BINARY (big-endian), versions up to 5.1.
+//
+// Datasets: UNSTRUCTURED_GRID (CELLS as "n id..." lists, or version 5's OFFSETS/CONNECTIVITY),
+// STRUCTURED_GRID, RECTILINEAR_GRID and STRUCTURED_POINTS (one structured block, 5-tet split).
+// POINT_DATA / CELL_DATA: SCALARS (any numeric type, optional LOOKUP_TABLE line, 1-4 components),
+// VECTORS and FIELD arrays become scalar fields; a multi-component array NAME is exposed as
+// NAME_X, NAME_Y, NAME_Z (NAME_0.. beyond 3) and NAME_Magnitude. NORMALS, TENSORS,
+// TEXTURE_COORDINATES, COLOR_SCALARS, LOOKUP_TABLE data, GLOBAL_IDS/PEDIGREE_IDS and METADATA
+// are skipped with a note. Keywords and type names are case-insensitive, as in VTK.
+#include <algorithm>
+#include <bit>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <optional>
+#include <sstream>
+
+#include "reader_support.hpp"
+#include "readers.hpp"
+
+namespace metacell::detail {
+namespace {
+
+std::string lower(std::string_view text) {
+  std::string out(text);
+  std::transform(out.begin(), out.end(), out.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return out;
+}
+
+// Array names may encode blanks and other characters as %XX (VTK 4.2 and later).
+std::string decode_name(std::string_view text) {
+  std::string out;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    if (text[i] == '%' && i + 2 < text.size() && std::isxdigit(static_cast<unsigned char>(text[i + 1])) &&
+        std::isxdigit(static_cast<unsigned char>(text[i + 2]))) {
+      out += static_cast<char>(std::stoi(std::string(text.substr(i + 1, 2)), nullptr, 16));
+      i += 2;
+    } else {
+      out += text[i];
+    }
+  }
+  return out;
+}
+
+enum class Kind { kSigned, kUnsigned, kReal, kBit };
+struct DataType {
+  std::size_t size;
+  Kind kind;
+};
+
+// The whole file with a read position; text reads know their line, binary reads their offset.
+class LegacyStream {
+ public:
+  LegacyStream(std::filesystem::path file, std::string bytes) : file_(std::move(file)), bytes_(std::move(bytes)) {}
+
+  const std::filesystem::path& file() const { return file_; }
+  bool binary() const { return binary_; }
+  void set_binary(bool binary) { binary_ = binary; }
+
+  // Current place for messages: the line in text, the byte offset in binary data.
+  std::string place() { return binary_in_data_ ? "byte offset " + std::to_string(pos_) : "line " + std::to_string(line()); }
+  [[noreturn]] void fail(const std::string& what) { throw InputError(file_, place(), what); }
+
+  std::optional<std::string_view> try_token() {
+    binary_in_data_ = false;
+    while (pos_ < bytes_.size() && std::isspace(static_cast<unsigned char>(bytes_[pos_]))) ++pos_;
+    if (pos_ >= bytes_.size()) return std::nullopt;
+    const std::size_t start = pos_;
+    while (pos_ < bytes_.size() && !std::isspace(static_cast<unsigned char>(bytes_[pos_]))) ++pos_;
+    token_start_ = start;
+    return std::string_view(bytes_).substr(start, pos_ - start);
+  }
+  std::string_view token(const std::string& what) {
+    const auto t = try_token();
+    if (!t) fail("unexpected end of file, expected " + what);
+    return *t;
+  }
+  // The next token without consuming it (empty at the end).
+  std::string peek() {
+    const std::size_t saved = pos_;
+    const auto t = try_token();
+    pos_ = saved;
+    return t ? lower(*t) : std::string();
+  }
+  std::int64_t integer(const std::string& what) {
+    const std::string_view t = token(what);
+    std::int64_t value = 0;
+    const auto [end, error] = std::from_chars(t.data(), t.data() + t.size(), value);
+    if (error != std::errc() || end != t.data() + t.size()) fail("expected an integer " + what + ", got '" + std::string(t) + "'");
+    return value;
+  }
+  double real(const std::string& what) {
+    const std::string_view t = token(what);
+    double value = 0;
+    const auto [end, error] = std::from_chars(t.data(), t.data() + t.size(), value);
+    if (error != std::errc() || end != t.data() + t.size()) fail("expected a number " + what + ", got '" + std::string(t) + "'");
+    return value;
+  }
+  // The rest of the current line (for the header's title and keyword lines).
+  std::string rest_of_line() {
+    const std::size_t start = pos_;
+    while (pos_ < bytes_.size() && bytes_[pos_] != '\n') ++pos_;
+    std::string text = bytes_.substr(start, pos_ - start);
+    if (pos_ < bytes_.size()) ++pos_;
+    if (!text.empty() && text.back() == '\r') text.pop_back();
+    return text;
+  }
+  // Binary data start after the newline that ends the keyword line.
+  void start_binary_data() {
+    rest_of_line();
+    binary_in_data_ = true;
+  }
+  std::size_t remaining() const { return bytes_.size() - pos_; }
+  std::size_t offset() const { return pos_; }
+  // A header count must leave room for its data: min_bytes per item in the rest of the file.
+  void check_count(std::int64_t count, double min_bytes, const std::string& what) {
+    if (count < 0) fail("negative " + what + " count " + std::to_string(count));
+    if (static_cast<double>(count) * min_bytes > static_cast<double>(remaining()) + 1)
+      fail(what + " count " + std::to_string(count) + " exceeds what the rest of the file can hold");
+  }
+  const char* raw(std::size_t bytes, const std::string& what) {
+    binary_in_data_ = true;
+    if (bytes > remaining())
+      fail("file ends inside " + what + ": needs " + std::to_string(bytes) + " bytes, " + std::to_string(remaining()) + " left");
+    const char* data = bytes_.data() + pos_;
+    pos_ += bytes;
+    return data;
+  }
+  // The line and offset of where the last token started (to name a value in a message).
+  std::string token_place() {
+    if (binary_in_data_) return "byte offset " + std::to_string(pos_);
+    return "line " + std::to_string(line_of(token_start_));
+  }
+
+ private:
+  std::size_t line() { return line_of(pos_); }
+  // Positions only move forward, so counting newlines incrementally stays linear.
+  std::size_t line_of(std::size_t pos) {
+    if (pos < counted_pos_) {
+      counted_pos_ = 0;
+      counted_line_ = 1;
+    }
+    counted_line_ += static_cast<std::size_t>(std::count(bytes_.begin() + static_cast<std::ptrdiff_t>(counted_pos_),
+                                                         bytes_.begin() + static_cast<std::ptrdiff_t>(pos), '\n'));
+    counted_pos_ = pos;
+    return counted_line_;
+  }
+
+  std::filesystem::path file_;
+  std::string bytes_;
+  std::size_t pos_ = 0;
+  std::size_t token_start_ = 0;
+  std::size_t counted_pos_ = 0, counted_line_ = 1;
+  bool binary_ = false;
+  bool binary_in_data_ = false;
+};
+
+DataType parse_type(LegacyStream& in, std::string_view name) {
+  const std::string t = lower(name);
+  if (t == "bit") return {1, Kind::kBit};
+  if (t == "unsigned_char") return {1, Kind::kUnsigned};
+  if (t == "char" || t == "signed_char") return {1, Kind::kSigned};
+  if (t == "unsigned_short") return {2, Kind::kUnsigned};
+  if (t == "short") return {2, Kind::kSigned};
+  if (t == "unsigned_int") return {4, Kind::kUnsigned};
+  if (t == "int") return {4, Kind::kSigned};
+  if (t == "unsigned_long" || t == "vtktypeuint64") return {8, Kind::kUnsigned};
+  if (t == "long" || t == "vtktypeint64" || t == "vtkidtype") return {8, Kind::kSigned};
+  if (t == "float") return {4, Kind::kReal};
+  if (t == "double") return {8, Kind::kReal};
+  in.fail("unsupported data type '" + std::string(name) + "'");
+}
+
+double decode_big_endian(const char* p, const DataType& type) {
+  std::uint64_t raw = 0;
+  for (std::size_t b = 0; b < type.size; ++b) raw = (raw << 8) | static_cast<unsigned char>(p[b]);
+  switch (type.kind) {
+    case Kind::kReal:
+      return type.size == 4 ? static_cast<double>(std::bit_cast<float>(static_cast<std::uint32_t>(raw))) : std::bit_cast<double>(raw);
+    case Kind::kUnsigned:
+      return static_cast<double>(raw);
+    case Kind::kSigned: {
+      const unsigned shift = 64 - 8 * static_cast<unsigned>(type.size);
+      return static_cast<double>(static_cast<std::int64_t>(raw << shift) >> shift);
+    }
+    case Kind::kBit:
+      break;
+  }
+  return 0;
+}
+
+// count values of the given type, rejecting NaN and infinity (`what` names them in messages).
+std::vector<double> read_values(LegacyStream& in, std::int64_t count, const DataType& type, const std::string& what) {
+  std::vector<double> values;
+  if (in.binary()) {
+    in.start_binary_data();
+    const std::size_t bytes = type.kind == Kind::kBit ? static_cast<std::size_t>((count + 7) / 8) : static_cast<std::size_t>(count) * type.size;
+    in.check_count(count, type.kind == Kind::kBit ? 0.125 : static_cast<double>(type.size), what);
+    const std::size_t start = in.offset();
+    const char* data = in.raw(bytes, what);
+    values.resize(static_cast<std::size_t>(count));
+    for (std::size_t i = 0; i < values.size(); ++i) {
+      values[i] = type.kind == Kind::kBit ? static_cast<double>((static_cast<unsigned char>(data[i / 8]) >> (7 - i % 8)) & 1)
+                                          : decode_big_endian(data + i * type.size, type);
+      if (!std::isfinite(values[i]))
+        throw InputError(in.file(), "byte offset " + std::to_string(start + i * type.size),
+                         what + " value " + std::to_string(i) + " is NaN or infinite");
+    }
+    return values;
+  }
+  in.check_count(count, 2, what);  // at least one digit and one separator each
+  values.reserve(static_cast<std::size_t>(count));
+  for (std::int64_t i = 0; i < count; ++i) {
+    const double v = in.real("in " + what);
+    if (!std::isfinite(v)) throw InputError(in.file(), in.token_place(), what + " value " + std::to_string(i) + " is NaN or infinite");
+    values.push_back(v);
+  }
+  return values;
+}
+
+std::int64_t as_index(LegacyStream& in, double v, const std::string& what) {
+  if (v != std::floor(v) || std::abs(v) > 9.0e15) in.fail(what + " " + std::to_string(v) + " is not an integer");
+  return static_cast<std::int64_t>(v);
+}
+
+// ---------------------------------------------------------------- dataset state
+
+struct Attributes {
+  std::int64_t count = -1;
+  bool point = true;
+};
+
+struct Dataset {
+  std::string type;  // unstructured_grid, structured_grid, rectilinear_grid, structured_points
+  int version = 0;
+  CellMesh mesh;
+  std::array<std::int64_t, 3> dims{0, 0, 0};
+  std::array<std::vector<double>, 3> axes;  // rectilinear coordinates
+  std::array<double, 3> origin{0, 0, 0}, spacing{1, 1, 1};
+  bool have_points = false, have_cells = false, have_types = false;
+  Attributes attributes;
+  ConversionReport* report = nullptr;
+};
+
+void read_points(LegacyStream& in, Dataset& d) {
+  const std::int64_t n = in.integer("point count");
+  const DataType type = parse_type(in, in.token("point data type"));
+  in.check_count(n, in.binary() ? 3.0 * static_cast<double>(type.size) : 6, "point");
+  const std::vector<double> xyz = read_values(in, 3 * n, type, "POINTS");
+  d.mesh.points.resize(static_cast<std::size_t>(n));
+  for (std::size_t p = 0; p < d.mesh.points.size(); ++p) d.mesh.points[p] = {xyz[3 * p], xyz[3 * p + 1], xyz[3 * p + 2]};
+  d.mesh.points_were_float64 = type.kind == Kind::kReal && type.size == 8;
+  d.have_points = true;
+}
+
+// Version <= 4: CELLS n size, then per cell "k id_1 .. id_k" (int32 big-endian in binary).
+void read_cell_lists(LegacyStream& in, Dataset& d, std::int64_t cells, std::int64_t size) {
+  in.check_count(size, in.binary() ? 4 : 2, "CELLS list");
+  if (cells > size) in.fail("CELLS count " + std::to_string(cells) + " exceeds its list size " + std::to_string(size));
+  std::vector<double> list = read_values(in, size, DataType{4, Kind::kSigned}, "CELLS");
+  d.mesh.offsets.assign(1, 0);
+  std::size_t at = 0;
+  for (std::int64_t c = 0; c < cells; ++c) {
+    if (at >= list.size()) in.fail("CELLS list ends before cell " + std::to_string(c));
+    const std::int64_t k = as_index(in, list[at++], "cell size");
+    if (k < 0 || at + static_cast<std::size_t>(k) > list.size())
+      in.fail("cell " + std::to_string(c) + " claims " + std::to_string(k) + " points, past the end of the CELLS list");
+    for (std::int64_t j = 0; j < k; ++j) d.mesh.connectivity.push_back(as_index(in, list[at++], "point index"));
+    d.mesh.offsets.push_back(static_cast<std::int64_t>(d.mesh.connectivity.size()));
+  }
+  if (at != list.size()) in.fail("CELLS list has " + std::to_string(list.size() - at) + " values left after the last cell");
+}
+
+// Version 5: CELLS n_offsets n_connectivity, OFFSETS type, CONNECTIVITY type.
+void read_cell_arrays(LegacyStream& in, Dataset& d, std::int64_t offsets, std::int64_t connectivity) {
+  for (const char* part : {"offsets", "connectivity"}) {
+    const std::string keyword = lower(in.token(std::string(part) + " keyword"));
+    if (keyword != part) in.fail("expected " + lower(part) + " in CELLS, got '" + keyword + "'");
+    const DataType type = parse_type(in, in.token("data type"));
+    const std::int64_t count = keyword == "offsets" ? offsets : connectivity;
+    const std::vector<double> values = read_values(in, count, type, keyword);
+    auto& target = keyword == "offsets" ? d.mesh.offsets : d.mesh.connectivity;
+    target.clear();
+    for (double v : values) target.push_back(as_index(in, v, keyword + " value"));
+  }
+  if (d.mesh.offsets.empty() || d.mesh.offsets.front() != 0) in.fail("OFFSETS must start with 0");
+  for (std::size_t c = 1; c < d.mesh.offsets.size(); ++c)
+    if (d.mesh.offsets[c] < d.mesh.offsets[c - 1] || d.mesh.offsets[c] > static_cast<std::int64_t>(d.mesh.connectivity.size()))
+      in.fail("OFFSETS entry " + std::to_string(c) + " out of order or past CONNECTIVITY");
+}
+
+void read_cells_section(LegacyStream& in, Dataset& d) {
+  const std::int64_t first = in.integer("cell count");
+  const std::int64_t second = in.integer("cell list size");
+  if (in.peek() == "offsets") read_cell_arrays(in, d, first, second);
+  else read_cell_lists(in, d, first, second);
+  d.have_cells = true;
+}
+
+void read_cell_types(LegacyStream& in, Dataset& d) {
+  const std::int64_t n = in.integer("cell type count");
+  const std::vector<double> types = read_values(in, n, DataType{4, Kind::kSigned}, "CELL_TYPES");
+  for (double t : types) {
+    const std::int64_t type = as_index(in, t, "cell type");
+    if (type < 0 || type > 255) in.fail("cell type " + std::to_string(type) + " out of range");
+    d.mesh.types.push_back(static_cast<std::uint8_t>(type));
+  }
+  d.have_types = true;
+}
+
+void read_dimensions(LegacyStream& in, Dataset& d) {
+  for (auto& n : d.dims) {
+    n = in.integer("dimension");
+    if (n < 1) in.fail("dimensions must be positive");
+  }
+  if (static_cast<double>(d.dims[0]) * static_cast<double>(d.dims[1]) * static_cast<double>(d.dims[2]) > 4.0e9)
+    in.fail("dimensions too large");
+}
+
+void read_triple(LegacyStream& in, std::array<double, 3>& values, const std::string& what) {
+  for (double& v : values) {
+    v = in.real(what);
+    if (!std::isfinite(v)) in.fail(what + " is NaN or infinite");
+  }
+}
+
+void read_axis(LegacyStream& in, Dataset& d, int axis) {
+  const std::int64_t n = in.integer("coordinate count");
+  const DataType type = parse_type(in, in.token("coordinate data type"));
+  d.axes[static_cast<std::size_t>(axis)] = read_values(in, n, type, "coordinates");
+  if (type.kind == Kind::kReal && type.size == 8) d.mesh.points_were_float64 = true;
+}
+
+// ---------------------------------------------------------------- attributes
+
+void add_array(Dataset& d, const std::string& name, const std::vector<double>& values, int components) {
+  if (d.attributes.point) io::add_component_fields(d.mesh.point_fields, name, values, components);
+  else io::add_component_fields(d.mesh.cell_fields, name, values, components);
+}
+
+void skip_values(LegacyStream& in, Dataset& d, std::int64_t count, const DataType& type, const std::string& what) {
+  read_values(in, count, type, what);
+  d.report->notes.push_back("VTK legacy: skipped " + what);
+}
+
+void read_scalars(LegacyStream& in, Dataset& d) {
+  const std::string name = decode_name(in.token("SCALARS name"));
+  const DataType type = parse_type(in, in.token("SCALARS data type"));
+  // "SCALARS name type [components]" is one text line; then "LOOKUP_TABLE name", which VTK
+  // requires (only tolerated missing in ASCII, where it cannot be confused with data).
+  const std::string rest = in.rest_of_line();
+  const int components = rest.find_first_not_of(" \t") == std::string::npos ? 1 : std::atoi(rest.c_str());
+  if (components < 1 || components > 4) in.fail("SCALARS " + name + " has " + rest + " components (1-4)");
+  if (in.peek() == "lookup_table") {
+    in.token("LOOKUP_TABLE");
+    in.token("lookup table name");
+  } else if (in.binary()) {
+    in.fail("SCALARS " + name + " must be followed by a LOOKUP_TABLE line");
+  }
+  add_array(d, name, read_values(in, d.attributes.count * components, type, "SCALARS " + name), components);
+}
+
+void read_field(LegacyStream& in, Dataset& d, bool dataset_level) {
+  in.token("FIELD name");
+  const std::int64_t arrays = in.integer("FIELD array count");
+  in.check_count(arrays, 8, "FIELD array");
+  for (std::int64_t a = 0; a < arrays; ++a) {
+    const std::string name = decode_name(in.token("array name"));
+    if (lower(name) == "null_array") continue;
+    const std::int64_t components = in.integer("component count");
+    const std::int64_t tuples = in.integer("tuple count");
+    if (components < 1 || components > 64) in.fail("array " + name + " has " + std::to_string(components) + " components");
+    const std::string type_name = lower(in.token("array data type"));
+    if (type_name == "string" || type_name == "utf8_string" || type_name == "variant")
+      in.fail("FIELD array " + name + " of type " + type_name + " is not supported");
+    const DataType type = parse_type(in, type_name);
+    in.check_count(tuples, static_cast<double>(components), "tuple");
+    const std::vector<double> values = read_values(in, tuples * components, type, "FIELD array " + name);
+    if (dataset_level || tuples != d.attributes.count) {
+      d.report->notes.push_back("VTK legacy: FIELD array " + name + " skipped (not one value per " +
+                                std::string(d.attributes.point ? "point" : "cell") + ")");
+      continue;
+    }
+    add_array(d, name, values, static_cast<int>(components));
+  }
+}
+
+// Metadata blocks (version 5) are text up to an empty line.
+void skip_metadata(LegacyStream& in) {
+  in.rest_of_line();
+  while (in.remaining() > 0) {
+    const std::string line = in.rest_of_line();
+    if (line.find_first_not_of(" \t\r") == std::string::npos) return;
+  }
+}
+
+// One attribute keyword (already read, lower case); false if it is not one.
+bool read_attribute(LegacyStream& in, Dataset& d, const std::string& keyword) {
+  const std::int64_t n = d.attributes.count;
+  if (keyword == "scalars") {
+    read_scalars(in, d);
+  } else if (keyword == "vectors" || keyword == "normals") {
+    const std::string name = decode_name(in.token("array name"));
+    const DataType type = parse_type(in, in.token("data type"));
+    const std::vector<double> values = read_values(in, 3 * n, type, lower(keyword) + " " + name);
+    if (keyword == "vectors") add_array(d, name, values, 3);
+    else d.report->notes.push_back("VTK legacy: skipped NORMALS " + name);
+  } else if (keyword == "tensors" || keyword == "tensors6") {
+    const std::string name = decode_name(in.token("array name"));
+    const DataType type = parse_type(in, in.token("data type"));
+    skip_values(in, d, (keyword == "tensors" ? 9 : 6) * n, type, "TENSORS " + name);
+  } else if (keyword == "texture_coordinates") {
+    const std::string name = decode_name(in.token("array name"));
+    const std::int64_t dim = in.integer("texture dimension");
+    if (dim < 1 || dim > 3) in.fail("texture dimension must be 1-3");
+    const DataType type = parse_type(in, in.token("data type"));
+    skip_values(in, d, dim * n, type, "TEXTURE_COORDINATES " + name);
+  } else if (keyword == "color_scalars") {
+    const std::string name = decode_name(in.token("array name"));
+    const std::int64_t values = in.integer("color components");
+    if (values < 1 || values > 4) in.fail("COLOR_SCALARS must have 1-4 components");
+    skip_values(in, d, values * n, in.binary() ? DataType{1, Kind::kUnsigned} : DataType{4, Kind::kReal}, "COLOR_SCALARS " + name);
+  } else if (keyword == "lookup_table") {
+    const std::string name = decode_name(in.token("table name"));
+    const std::int64_t size = in.integer("table size");
+    skip_values(in, d, 4 * size, in.binary() ? DataType{1, Kind::kUnsigned} : DataType{4, Kind::kReal}, "LOOKUP_TABLE " + name);
+  } else if (keyword == "global_ids" || keyword == "pedigree_ids") {
+    const std::string name = decode_name(in.token("array name"));
+    const DataType type = parse_type(in, in.token("data type"));
+    skip_values(in, d, n, type, lower(keyword) + " " + name);
+  } else if (keyword == "field") {
+    read_field(in, d, false);
+  } else {
+    return false;
+  }
+  return true;
+}
+
+void start_attributes(LegacyStream& in, Dataset& d, bool point) {
+  d.attributes.point = point;
+  d.attributes.count = in.integer(point ? "POINT_DATA count" : "CELL_DATA count");
+  in.check_count(d.attributes.count, 0, "attribute");
+}
+
+// ---------------------------------------------------------------- assembling the mesh
+
+void build_structured_points(Dataset& d) {
+  const auto [nx, ny, nz] = d.dims;
+  d.mesh.points.reserve(static_cast<std::size_t>(nx * ny * nz));
+  for (std::int64_t k = 0; k < nz; ++k)
+    for (std::int64_t j = 0; j < ny; ++j)
+      for (std::int64_t i = 0; i < nx; ++i) {
+        std::array<double, 3> p{};
+        const std::array<std::int64_t, 3> ijk{i, j, k};
+        for (std::size_t a = 0; a < 3; ++a)
+          p[a] = d.type == "rectilinear_grid" ? d.axes[a][static_cast<std::size_t>(ijk[a])]
+                                              : d.origin[a] + static_cast<double>(ijk[a]) * d.spacing[a];
+        d.mesh.points.push_back(p);
+      }
+}
+
+std::int64_t structured_cell_count(const std::array<std::int64_t, 3>& dims) {
+  std::int64_t cells = 1;
+  for (std::int64_t n : dims) cells *= std::max<std::int64_t>(n - 1, 1);
+  return cells;
+}
+
+void finish_structured(LegacyStream& in, Dataset& d) {
+  if (d.dims[0] == 0) throw InputError(in.file(), "", "DATASET " + d.type + " without DIMENSIONS");
+  const std::int64_t n = d.dims[0] * d.dims[1] * d.dims[2];
+  if (d.type == "structured_grid") {
+    if (!d.have_points) throw InputError(in.file(), "", "STRUCTURED_GRID without POINTS");
+    if (static_cast<std::int64_t>(d.mesh.points.size()) != n)
+      throw InputError(in.file(), "POINTS", std::to_string(d.mesh.points.size()) + " points for DIMENSIONS of " + std::to_string(n));
+  } else {
+    if (d.type == "rectilinear_grid")
+      for (std::size_t a = 0; a < 3; ++a)
+        if (static_cast<std::int64_t>(d.axes[a].size()) != d.dims[a])
+          throw InputError(in.file(), std::string(1, static_cast<char>('X' + a)) + "_COORDINATES",
+                           std::to_string(d.axes[a].size()) + " coordinates for dimension " + std::to_string(d.dims[a]));
+    build_structured_points(d);
+  }
+  StructuredBlock block;
+  block.dims = d.dims;
+  d.mesh.blocks.push_back(block);
+}
+
+void finish_unstructured(LegacyStream& in, Dataset& d) {
+  if (!d.have_points) throw InputError(in.file(), "", "UNSTRUCTURED_GRID without POINTS");
+  if (!d.have_cells) d.mesh.offsets.assign(1, 0);
+  const std::size_t cells = d.mesh.offsets.size() - 1;
+  if (d.have_cells && !d.have_types) throw InputError(in.file(), "CELL_TYPES", "missing (CELLS has " + std::to_string(cells) + " cells)");
+  if (d.mesh.types.size() != cells)
+    throw InputError(in.file(), "CELL_TYPES", std::to_string(d.mesh.types.size()) + " types for " + std::to_string(cells) + " cells");
+  const auto points = static_cast<std::int64_t>(d.mesh.points.size());
+  for (std::size_t c = 0; c < cells; ++c) {
+    const std::int64_t size = d.mesh.offsets[c + 1] - d.mesh.offsets[c];
+    const int expected = io::cell_node_count(d.mesh.types[c]);
+    if (expected > 0 && size != expected)
+      throw InputError(in.file(), "CELLS, cell " + std::to_string(c),
+                       io::cell_type_name(d.mesh.types[c]) + " with " + std::to_string(size) + " points, expected " + std::to_string(expected));
+    for (std::int64_t k = d.mesh.offsets[c]; k < d.mesh.offsets[c + 1]; ++k) {
+      const std::int64_t v = d.mesh.connectivity[static_cast<std::size_t>(k)];
+      if (v < 0 || v >= points)
+        throw InputError(in.file(), "CELLS, cell " + std::to_string(c),
+                         "point index " + std::to_string(v) + " out of range [0, " + std::to_string(points) + ")");
+    }
+  }
+}
+
+void check_attribute_sizes(LegacyStream& in, const Dataset& d) {
+  const std::size_t cells = d.mesh.blocks.empty() ? d.mesh.types.size() : static_cast<std::size_t>(structured_cell_count(d.dims));
+  for (const PointField& f : d.mesh.point_fields)
+    if (f.values.size() != d.mesh.points.size())
+      throw InputError(in.file(), "POINT_DATA", "array " + f.name + " has " + std::to_string(f.values.size()) + " values for " +
+                                                    std::to_string(d.mesh.points.size()) + " points");
+  for (const CellField& f : d.mesh.cell_fields)
+    if (f.values.size() != cells)
+      throw InputError(in.file(), "CELL_DATA", "array " + f.name + " has " + std::to_string(f.values.size()) + " values for " +
+                                                   std::to_string(cells) + " cells");
+}
+
+void read_header(LegacyStream& in, Dataset& d) {
+  const std::string first = in.rest_of_line();
+  constexpr std::string_view kMagic = "# vtk DataFile Version";
+  if (!lower(first).starts_with(lower(kMagic)))
+    throw InputError(in.file(), "line 1", "not a VTK legacy file: expected '# vtk DataFile Version', got '" + first.substr(0, 40) + "'");
+  d.version = std::atoi(first.c_str() + kMagic.size());
+  in.rest_of_line();  // title
+  const std::string encoding = lower(in.token("ASCII or BINARY"));
+  if (encoding != "ascii" && encoding != "binary") in.fail("expected ASCII or BINARY, got '" + encoding + "'");
+  in.set_binary(encoding == "binary");
+  const std::string keyword = lower(in.token("DATASET"));
+  if (keyword != "dataset") in.fail("expected DATASET, got '" + keyword + "'");
+  d.type = lower(in.token("dataset type"));
+  if (d.type != "unstructured_grid" && d.type != "structured_grid" && d.type != "rectilinear_grid" && d.type != "structured_points")
+    in.fail("DATASET " + d.type + " is not a volume mesh (supported: UNSTRUCTURED_GRID, STRUCTURED_GRID, RECTILINEAR_GRID, STRUCTURED_POINTS)");
+}
+
+void read_body(LegacyStream& in, Dataset& d) {
+  while (const auto token = in.try_token()) {
+    const std::string keyword = lower(*token);
+    if (keyword == "points") read_points(in, d);
+    else if (keyword == "cells") read_cells_section(in, d);
+    else if (keyword == "cell_types") read_cell_types(in, d);
+    else if (keyword == "dimensions") read_dimensions(in, d);
+    else if (keyword == "origin") read_triple(in, d.origin, "ORIGIN");
+    else if (keyword == "spacing" || keyword == "aspect_ratio") read_triple(in, d.spacing, "SPACING");
+    else if (keyword == "x_coordinates") read_axis(in, d, 0);
+    else if (keyword == "y_coordinates") read_axis(in, d, 1);
+    else if (keyword == "z_coordinates") read_axis(in, d, 2);
+    else if (keyword == "point_data") start_attributes(in, d, true);
+    else if (keyword == "cell_data") start_attributes(in, d, false);
+    else if (keyword == "metadata") skip_metadata(in);
+    else if (keyword == "field" && d.attributes.count < 0) read_field(in, d, true);
+    else if (d.attributes.count >= 0 && read_attribute(in, d, keyword)) continue;
+    else throw InputError(in.file(), in.token_place(), "unexpected keyword '" + std::string(*token) + "'");
+  }
+}
+
+}  // namespace
+
+CellMesh read_vtk_legacy(const std::filesystem::path& file, const ConvertOptions&, ConversionReport& report) {
+  std::ifstream stream(file, std::ios::binary);
+  if (!stream) throw InputError(file, "", "cannot open the file");
+  std::ostringstream buffer;
+  buffer << stream.rdbuf();
+  LegacyStream in(file, std::move(buffer).str());
+  Dataset d;
+  d.report = &report;
+  report.reader = "vtk-legacy";
+  read_header(in, d);
+  read_body(in, d);
+  if (d.type == "unstructured_grid") finish_unstructured(in, d);
+  else finish_structured(in, d);
+  check_attribute_sizes(in, d);
+  report.notes.push_back("VTK legacy " + std::to_string(d.version) + ", " + (in.binary() ? "BINARY" : "ASCII") + ", " + d.type);
+  return std::move(d.mesh);
+}
+
+}  // namespace metacell::detail

@@ -1,0 +1,187 @@
+#include "hdf5_util.hpp"
+
+#include <cstring>
+
+namespace metacell::format::h5 {
+
+void Id::reset() {
+  if (id_ < 0) return;
+  switch (H5Iget_type(id_)) {
+    case H5I_FILE: H5Fclose(id_); break;
+    case H5I_GROUP: H5Gclose(id_); break;
+    case H5I_DATASET: H5Dclose(id_); break;
+    case H5I_DATASPACE: H5Sclose(id_); break;
+    case H5I_DATATYPE: H5Tclose(id_); break;
+    case H5I_ATTR: H5Aclose(id_); break;
+    case H5I_GENPROP_LST: H5Pclose(id_); break;
+    default: break;
+  }
+  id_ = H5I_INVALID_HID;
+}
+
+void quiet_errors() { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); }
+
+Id check(hid_t id, const std::string& context) {
+  if (id < 0) throw FormatError(context);
+  return Id(id);
+}
+
+void check(herr_t status, const std::string& context) {
+  if (status < 0) throw FormatError(context);
+}
+
+bool exists(hid_t loc, const std::string& path) {
+  std::size_t pos = 0;
+  while (true) {
+    pos = path.find('/', pos + 1);
+    const std::string prefix = path.substr(0, pos);
+    if (!prefix.empty() && prefix != "/" && H5Lexists(loc, prefix.c_str(), H5P_DEFAULT) <= 0) return false;
+    if (pos == std::string::npos) return true;
+  }
+}
+
+namespace {
+
+Id attr_space(std::size_t n) {
+  const hsize_t dims[1] = {n};
+  return Id(H5Screate_simple(1, dims, nullptr));
+}
+
+void write_attr(hid_t obj, const char* name, hid_t file_type, hid_t mem_type, hid_t space, const void* data) {
+  if (H5Aexists(obj, name) > 0) H5Adelete(obj, name);
+  Id attr = check(H5Acreate2(obj, name, file_type, space, H5P_DEFAULT, H5P_DEFAULT),
+                  std::string("cannot create attribute ") + name);
+  check(H5Awrite(attr, mem_type, data), std::string("cannot write attribute ") + name);
+}
+
+Id open_attr(hid_t obj, const char* name, const std::string& context) {
+  if (H5Aexists(obj, name) <= 0) throw FormatError(context + ": attribute " + name + " is missing");
+  return check(H5Aopen(obj, name, H5P_DEFAULT), context + ": cannot open attribute " + name);
+}
+
+template <class T>
+std::vector<T> read_attr_numbers(hid_t obj, const char* name, hid_t mem_type, const std::string& context) {
+  Id attr = open_attr(obj, name, context);
+  Id space = check(H5Aget_space(attr), context + ": attribute " + name);
+  const hssize_t n = H5Sget_simple_extent_npoints(space);
+  if (n < 0 || n > (1 << 20)) throw FormatError(context + ": attribute " + name + " has a bad size");
+  std::vector<T> values(static_cast<std::size_t>(n));
+  check(H5Aread(attr, mem_type, values.data()), context + ": cannot read attribute " + name);
+  return values;
+}
+
+}  // namespace
+
+void write_attr_i64(hid_t obj, const char* name, const std::vector<std::int64_t>& values) {
+  Id space = attr_space(values.size());
+  write_attr(obj, name, H5T_STD_I64LE, H5T_NATIVE_INT64, space, values.data());
+}
+
+void write_attr_f64(hid_t obj, const char* name, const std::vector<double>& values) {
+  Id space = attr_space(values.size());
+  write_attr(obj, name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, space, values.data());
+}
+
+void write_attr_str(hid_t obj, const char* name, const std::string& value) {
+  write_attr_strs(obj, name, {value});
+}
+
+void write_attr_strs(hid_t obj, const char* name, const std::vector<std::string>& values) {
+  Id type(H5Tcopy(H5T_C_S1));
+  H5Tset_size(type, H5T_VARIABLE);
+  H5Tset_cset(type, H5T_CSET_UTF8);
+  std::vector<const char*> ptrs;
+  for (const auto& v : values) ptrs.push_back(v.c_str());
+  Id space = values.size() == 1 ? Id(H5Screate(H5S_SCALAR)) : attr_space(values.size());
+  write_attr(obj, name, type, type, space, ptrs.data());
+}
+
+void write_attr_fixed_str(hid_t obj, const char* name, const std::string& value, std::size_t size) {
+  Id type(H5Tcopy(H5T_C_S1));
+  H5Tset_size(type, size);
+  H5Tset_strpad(type, H5T_STR_NULLPAD);
+  H5Tset_cset(type, H5T_CSET_ASCII);
+  std::string padded = value;
+  padded.resize(size, '\0');
+  Id space(H5Screate(H5S_SCALAR));
+  write_attr(obj, name, type, type, space, padded.data());
+}
+
+std::vector<std::int64_t> read_attr_i64(hid_t obj, const char* name, const std::string& context) {
+  return read_attr_numbers<std::int64_t>(obj, name, H5T_NATIVE_INT64, context);
+}
+
+std::vector<double> read_attr_f64(hid_t obj, const char* name, const std::string& context) {
+  return read_attr_numbers<double>(obj, name, H5T_NATIVE_DOUBLE, context);
+}
+
+std::vector<std::string> read_attr_strs(hid_t obj, const char* name, const std::string& context) {
+  Id attr = open_attr(obj, name, context);
+  Id type = check(H5Aget_type(attr), context + ": attribute " + name);
+  if (H5Tget_class(type) != H5T_STRING) throw FormatError(context + ": attribute " + name + " is not a string");
+  Id space = check(H5Aget_space(attr), context + ": attribute " + name);
+  const hssize_t n = H5Sget_simple_extent_npoints(space);
+  if (n < 0 || n > (1 << 20)) throw FormatError(context + ": attribute " + name + " has a bad size");
+  std::vector<std::string> out;
+  if (H5Tis_variable_str(type) > 0) {
+    Id mem(H5Tcopy(H5T_C_S1));
+    H5Tset_size(mem, H5T_VARIABLE);
+    H5Tset_cset(mem, H5Tget_cset(type));
+    std::vector<char*> ptrs(static_cast<std::size_t>(n), nullptr);
+    check(H5Aread(attr, mem, ptrs.data()), context + ": cannot read attribute " + name);
+    for (char* p : ptrs) out.emplace_back(p ? p : "");
+    H5Dvlen_reclaim(mem, space, H5P_DEFAULT, ptrs.data());
+  } else {
+    const std::size_t size = H5Tget_size(type);
+    std::vector<char> buf(size * static_cast<std::size_t>(n) + 1, '\0');
+    check(H5Aread(attr, type, buf.data()), context + ": cannot read attribute " + name);
+    for (hssize_t i = 0; i < n; ++i) {
+      const char* p = buf.data() + static_cast<std::size_t>(i) * size;
+      out.emplace_back(p, strnlen(p, size));
+    }
+  }
+  return out;
+}
+
+std::string read_attr_str(hid_t obj, const char* name, const std::string& context) {
+  auto v = read_attr_strs(obj, name, context);
+  return v.empty() ? std::string() : v.front();
+}
+
+bool has_attr(hid_t obj, const char* name) { return H5Aexists(obj, name) > 0; }
+
+std::vector<hsize_t> shape(hid_t dataset, const std::string& context) {
+  Id space = check(H5Dget_space(dataset), context + ": cannot get dataspace");
+  const int rank = H5Sget_simple_extent_ndims(space);
+  if (rank < 0 || rank > 8) throw FormatError(context + ": bad rank");
+  std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
+  H5Sget_simple_extent_dims(space, dims.data(), nullptr);
+  return dims;
+}
+
+void read_rows(hid_t dataset, hid_t mem_type, hsize_t first, hsize_t count, void* out, hid_t dxpl,
+               const std::string& context) {
+  const auto dims = shape(dataset, context);
+  if (dims.empty() || dims.size() > 2) throw FormatError(context + ": expected a 1-D or 2-D dataset");
+  if (first + count > dims[0])
+    throw FormatError(context + ": rows " + std::to_string(first) + ".." + std::to_string(first + count) +
+                      " lie past the end (" + std::to_string(dims[0]) + " rows)");
+  Id file_space = check(H5Dget_space(dataset), context);
+  const hsize_t cols = dims.size() == 2 ? dims[1] : 1;
+  hsize_t start[2] = {first, 0};
+  hsize_t cnt[2] = {count, cols};
+  const int rank = static_cast<int>(dims.size());
+  hsize_t mem_dims[2] = {count, cols};
+  Id mem_space(H5Screate_simple(rank, mem_dims, nullptr));
+  if (count == 0) {
+    H5Sselect_none(file_space);
+    H5Sselect_none(mem_space);
+  } else {
+    check(H5Sselect_hyperslab(file_space, H5S_SELECT_SET, start, nullptr, cnt, nullptr), context);
+  }
+  check(H5Dread(dataset, mem_type, mem_space, file_space, dxpl, out), context + ": cannot read (corrupt or truncated data?)");
+}
+
+std::string join(const std::string& a, const std::string& b) { return a + "/" + b; }
+
+}  // namespace metacell::format::h5

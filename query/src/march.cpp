@@ -1,0 +1,192 @@
+// Marching tetrahedra on one meta-cell (REFERENCES.md §5).
+//
+// The case table is derived, not typed in: for a positively oriented tet every triangle is
+// ordered so that its normal points toward increasing field value. Points are keyed globally and
+// interpolated from the lower to the higher global id, so two meta-cells sharing an edge produce
+// bit-identical coordinates.
+#include <algorithm>
+#include <array>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "metacell/query.hpp"
+
+namespace metacell::query {
+namespace {
+
+using TetEdge = std::array<std::uint8_t, 2>;      // two corners (0..3) of the tet
+using CaseTriangle = std::array<TetEdge, 3>;
+
+struct MarchCase {
+  int triangles = 0;
+  std::array<CaseTriangle, 2> triangle{};
+};
+
+constexpr bool is_even_permutation(const std::array<int, 4>& p) {
+  int inversions = 0;
+  for (int i = 0; i < 4; ++i)
+    for (int j = i + 1; j < 4; ++j)
+      if (p[i] > p[j]) ++inversions;
+  return inversions % 2 == 0;
+}
+
+// Orders the corners as (first..., rest ascending) and swaps the last two when that is an odd
+// permutation, so that (a, b, c, d) always has the orientation of (0, 1, 2, 3).
+constexpr std::array<int, 4> even_order(int first_bits) {
+  std::array<int, 4> order{};
+  int n = 0;
+  for (int v = 0; v < 4; ++v)
+    if (first_bits & (1 << v)) order[n++] = v;
+  for (int v = 0; v < 4; ++v)
+    if (!(first_bits & (1 << v))) order[n++] = v;
+  if (!is_even_permutation(order)) std::swap(order[2], order[3]);
+  return order;
+}
+
+constexpr TetEdge edge(int a, int b) { return {static_cast<std::uint8_t>(a), static_cast<std::uint8_t>(b)}; }
+
+constexpr int popcount4(int bits) { return (bits & 1) + ((bits >> 1) & 1) + ((bits >> 2) & 1) + ((bits >> 3) & 1); }
+
+// Bit v of the case index is set when corner v is inside (value >= iso).
+constexpr MarchCase make_case(int bits) {
+  MarchCase result;
+  const int inside = popcount4(bits);
+  if (inside == 0 || inside == 4) return result;
+  if (inside == 1 || inside == 3) {
+    const int lone_bits = inside == 1 ? bits : (~bits & 0xF);
+    const auto [a, b, c, d] = even_order(lone_bits);
+    result.triangles = 1;
+    // A lone inside corner: the normal must point toward it; a lone outside corner: away from it.
+    result.triangle[0] = inside == 1 ? CaseTriangle{edge(a, b), edge(a, d), edge(a, c)}
+                                     : CaseTriangle{edge(a, b), edge(a, c), edge(a, d)};
+    return result;
+  }
+  // Two inside (a, b), two outside (c, d): the quad (ac, bc, bd, ad), split along ac-bd.
+  const auto [a, b, c, d] = even_order(bits);
+  result.triangles = 2;
+  result.triangle[0] = {edge(a, c), edge(b, c), edge(b, d)};
+  result.triangle[1] = {edge(a, c), edge(b, d), edge(a, d)};
+  return result;
+}
+
+constexpr std::array<MarchCase, 16> make_cases() {
+  std::array<MarchCase, 16> cases{};
+  for (int bits = 0; bits < 16; ++bits) cases[bits] = make_case(bits);
+  return cases;
+}
+
+constexpr std::array<MarchCase, 16> kCases = make_cases();
+
+// An edge between two local points, lower local index first (local order == global order,
+// because global ids are strictly increasing in a meta-cell).
+std::uint64_t pack_edge(std::int32_t u, std::int32_t v) {
+  const auto lo = static_cast<std::uint64_t>(std::min(u, v));
+  const auto hi = static_cast<std::uint64_t>(std::max(u, v));
+  return (lo << 32) | hi;
+}
+
+void check_metacell(const format::MetaCell& metacell, std::size_t field_slot) {
+  const std::size_t n = metacell.points.size();
+  if (metacell.global_ids.size() != n)
+    throw std::invalid_argument("march: meta-cell has " + std::to_string(n) + " points but " +
+                                std::to_string(metacell.global_ids.size()) + " global ids");
+  if (field_slot >= metacell.fields.size())
+    throw std::invalid_argument("march: field slot " + std::to_string(field_slot) + " not loaded (meta-cell has " +
+                                std::to_string(metacell.fields.size()) + " fields)");
+  if (metacell.fields[field_slot].size() != n)
+    throw std::invalid_argument("march: field has " + std::to_string(metacell.fields[field_slot].size()) +
+                                " values for " + std::to_string(n) + " points");
+  for (std::size_t i = 1; i < n; ++i)
+    if (metacell.global_ids[i] <= metacell.global_ids[i - 1])
+      throw std::invalid_argument("march: global ids not strictly increasing at local point " + std::to_string(i));
+}
+
+bool cell_in_range(const std::array<std::int32_t, 4>& cell, std::size_t point_count) {
+  return std::all_of(cell.begin(), cell.end(), [&](std::int32_t v) {
+    return v >= 0 && static_cast<std::size_t>(v) < point_count;
+  });
+}
+
+// Where the surface crosses one edge: a vertex key when t is exactly 0 or 1, else the edge key.
+struct Crossing {
+  PointKey key;
+  std::array<double, 3> point;
+};
+
+Crossing cross_edge(const format::MetaCell& metacell, const std::vector<double>& values, std::uint64_t packed,
+                    double iso) {
+  const auto lo = static_cast<std::size_t>(packed >> 32);
+  const auto hi = static_cast<std::size_t>(packed & 0xFFFFFFFFu);
+  const double t = (iso - values[lo]) / (values[hi] - values[lo]);
+  const std::int64_t g_lo = metacell.global_ids[lo];
+  const std::int64_t g_hi = metacell.global_ids[hi];
+  if (t == 0.0) return {{g_lo, g_lo}, metacell.points[lo]};
+  if (t == 1.0) return {{g_hi, g_hi}, metacell.points[hi]};
+  const auto& p = metacell.points[lo];
+  const auto& q = metacell.points[hi];
+  return {{g_lo, g_hi}, {p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1]), p[2] + t * (q[2] - p[2])}};
+}
+
+std::size_t rank_of(const std::vector<std::uint64_t>& sorted, std::uint64_t value) {
+  return static_cast<std::size_t>(std::lower_bound(sorted.begin(), sorted.end(), value) - sorted.begin());
+}
+
+}  // namespace
+
+SurfacePiece march(const format::MetaCell& metacell, std::size_t field_slot, double iso) {
+  check_metacell(metacell, field_slot);
+  const std::vector<double>& values = metacell.fields[field_slot];
+  const std::size_t point_count = metacell.points.size();
+
+  // Pass 1: the triangles as triples of packed local edges.
+  std::vector<std::uint64_t> triangle_edges;
+  for (std::size_t c = 0; c < metacell.cells.size(); ++c) {
+    const auto& cell = metacell.cells[c];
+    if (!cell_in_range(cell, point_count))
+      throw std::invalid_argument("march: cell " + std::to_string(c) + " indexes a point outside its meta-cell");
+    int bits = 0;
+    for (int v = 0; v < 4; ++v)
+      if (values[static_cast<std::size_t>(cell[v])] >= iso) bits |= 1 << v;
+    const MarchCase& mc = kCases[bits];
+    for (int t = 0; t < mc.triangles; ++t)
+      for (const TetEdge& e : mc.triangle[t]) triangle_edges.push_back(pack_edge(cell[e[0]], cell[e[1]]));
+  }
+
+  // Pass 2: each distinct edge crossed once; several edges may end in the same vertex key.
+  std::vector<std::uint64_t> edges = triangle_edges;
+  std::sort(edges.begin(), edges.end());
+  edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
+  std::vector<Crossing> crossings;
+  crossings.reserve(edges.size());
+  for (std::uint64_t e : edges) crossings.push_back(cross_edge(metacell, values, e, iso));
+
+  SurfacePiece piece;
+  piece.tets_scanned = static_cast<std::int64_t>(metacell.cells.size());
+  for (const Crossing& c : crossings) piece.keys.push_back(c.key);
+  std::sort(piece.keys.begin(), piece.keys.end());
+  piece.keys.erase(std::unique(piece.keys.begin(), piece.keys.end()), piece.keys.end());
+  if (piece.keys.size() > static_cast<std::size_t>(INT32_MAX))
+    throw std::length_error("march: more than 2^31 surface points in one meta-cell");
+  piece.points.resize(piece.keys.size());
+  piece.scalars.assign(piece.keys.size(), iso);
+  std::vector<std::int32_t> edge_to_point(edges.size());
+  for (std::size_t i = 0; i < edges.size(); ++i) {
+    const auto at = std::lower_bound(piece.keys.begin(), piece.keys.end(), crossings[i].key) - piece.keys.begin();
+    edge_to_point[i] = static_cast<std::int32_t>(at);
+    piece.points[static_cast<std::size_t>(at)] = crossings[i].point;
+  }
+
+  // Pass 3: triangles on point indices; those whose corners merged into one key collapse.
+  for (std::size_t t = 0; t + 2 < triangle_edges.size(); t += 3) {
+    const std::array<std::int32_t, 3> tri{edge_to_point[rank_of(edges, triangle_edges[t])],
+                                         edge_to_point[rank_of(edges, triangle_edges[t + 1])],
+                                         edge_to_point[rank_of(edges, triangle_edges[t + 2])]};
+    if (tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2]) continue;
+    piece.triangles.push_back(tri);
+  }
+  return piece;
+}
+
+}  // namespace metacell::query

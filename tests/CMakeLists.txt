@@ -1,0 +1,26 @@
+include(GoogleTest)
+get_filename_component(METACELL_SHARED_DATA ${CMAKE_SOURCE_DIR}/../shared/data ABSOLUTE)
+
+# Every tests/<name>_test.cpp is one GoogleTest program.
+file(GLOB TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+foreach(src ${TEST_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE metacell_preprocess metacell_query metacell_format
+    metacell_converters metacell_hdf5 GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    METACELL_SHARED_DATA="${METACELL_SHARED_DATA}"
+    METACELL_BINARY_DIR="${CMAKE_BINARY_DIR}"
+    METACELL_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+    PROPERTIES ENVIRONMENT "HDF5_PLUGIN_PATH=${METACELL_PLUGIN_DIR}")
+endforeach()
+
+# Python tests against the real clients (h5py, VTK 9.1, h5dump): each tests/<name>_test.py.
+file(GLOB PY_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.py)
+foreach(py ${PY_TESTS})
+  get_filename_component(name ${py} NAME_WE)
+  add_test(NAME py.${name} COMMAND /usr/bin/python3 ${py})
+  set_tests_properties(py.${name} PROPERTIES ENVIRONMENT
+    "HDF5_PLUGIN_PATH=${METACELL_PLUGIN_DIR};METACELL_BIN=${CMAKE_BINARY_DIR};METACELL_SHARED_DATA=${METACELL_SHARED_DATA};METACELL_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
+endforeach()
