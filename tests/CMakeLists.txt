@@ -6,7 +6,7 @@ file(GLOB TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 foreach(src ${TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE metacell_preprocess metacell_query metacell_format
+  target_link_libraries(${name} PRIVATE metacell_preprocess metacell_query metacell_render metacell_format
     metacell_converters metacell_hdf5 GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     METACELL_SHARED_DATA="${METACELL_SHARED_DATA}"
@@ -23,4 +23,15 @@ foreach(py ${PY_TESTS})
   add_test(NAME py.${name} COMMAND /usr/bin/python3 ${py})
   set_tests_properties(py.${name} PROPERTIES ENVIRONMENT
     "HDF5_PLUGIN_PATH=${METACELL_PLUGIN_DIR};METACELL_BIN=${CMAKE_BINARY_DIR};METACELL_SHARED_DATA=${METACELL_SHARED_DATA};METACELL_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
+endforeach()
+
+# MPI programs, run under mpirun with several ranks.
+find_program(MPIRUN NAMES mpirun REQUIRED)
+add_executable(format_mpiio_check format_mpiio_check.cpp)
+target_link_libraries(format_mpiio_check PRIVATE metacell_preprocess metacell_format metacell_converters MPI::MPI_CXX)
+foreach(np 1 2 3)
+  add_test(NAME format.mpiio.np${np}
+    COMMAND ${MPIRUN} --oversubscribe -np ${np} $<TARGET_FILE:format_mpiio_check> ${CMAKE_CURRENT_BINARY_DIR}/mpiio_np${np}.hdf)
+  set_tests_properties(format.mpiio.np${np} PROPERTIES ENVIRONMENT
+    "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
 endforeach()

@@ -63,7 +63,7 @@ class SpecReader:
 def main():
     c = Checks()
     with tempdir() as tmp:
-        path = make_container(tmp, "synthetic:24", extra=("--metacell-size", "300"))
+        path = make_container(tmp, "synthetic:24", size=300)
         for field in ("Radius", "Wave"):
             reader = SpecReader(path, field)
             lo, hi = reader.range[:, 0].min(), reader.range[:, 1].max()

@@ -1,5 +1,5 @@
 """The container read by the real clients: h5dump (-H and -d with the zstd plugin), h5py (every dataset),
-and VTK 9.1's vtkHDFReader (same counts and scalar range as `metacell info`)."""
+VTK 9.1's vtkHDFReader (same counts and scalar range as `metacell info`) and ParaView 5.11 (pvbatch)."""
 import os
 import subprocess
 import sys
@@ -23,10 +23,15 @@ def check_h5dump(c, path):
     c.check(header.returncode == 0, "h5dump -H exits 0")
     out = header.stdout
     c.check('GROUP "VTKHDF"' in out and 'GROUP "MetaCell"' in out, "h5dump -H shows /VTKHDF and /MetaCell")
-    c.check('"UnstructuredGrid"' in out and "STRSIZE 16" in out, "Type is the 16-byte string UnstructuredGrid")
-    version = out[out.find('ATTRIBUTE "Version"'):][:300]
+    vtk = out[out.find('GROUP "VTKHDF"'):]
+    c.check('ATTRIBUTE "Type"' in vtk and "STRSIZE 16;" in vtk and 'ATTRIBUTE "Version"' in vtk,
+            "h5dump -H shows /VTKHDF's Type (16-byte string) and Version")
+    type_attr = h5dump("-a", "/VTKHDF/Type", path).stdout
+    c.check('(0): "UnstructuredGrid"' in type_attr and "H5T_STR_NULLPAD" in type_attr, "Type is UnstructuredGrid")
+    version = h5dump("-a", "/VTKHDF/Version", path).stdout
     c.check("(0): 1, 0" in version, "Version is 1 0")
-    c.check("32015" in out or "zstd" in out.lower(), "h5dump -H names the zstd filter")
+    props = h5dump("-H", "-p", "-d", "/VTKHDF/Points", path).stdout
+    c.check("FILTER_ID 32015" in props and "SHUFFLE" in props, "Points chunks use shuffle + zstd (32015)")
     points = h5dump("-d", "/VTKHDF/Points", "-c", "4,3", path)
     c.check(points.returncode == 0 and "(0,0):" in points.stdout, "h5dump -d /VTKHDF/Points prints coordinates")
     first = h5py.File(path, "r")["VTKHDF/Points"][0]
@@ -44,8 +49,7 @@ def check_h5py(c, path):
             c.check(data.size == np.prod(f[name].shape), f"h5py reads {name}")
         np_ = int(f["VTKHDF/NumberOfPoints"][0])
         c.check(f["VTKHDF/Points"].shape == (np_, 3), "Points shape")
-        c.check(f["VTKHDF/Points"].compression is None and 32015 in f["VTKHDF/Points"]._filters,
-                "Points uses filter 32015")
+        c.check("32015" in f["VTKHDF/Points"]._filters, "h5py sees filter 32015 on Points")
         po = f["MetaCell/Table/PointOffset"][...]
         pc = f["MetaCell/Table/PointCount"][...]
         co = f["MetaCell/Table/CellOffset"][...]
@@ -80,6 +84,28 @@ print(g.GetNumberOfPoints(), g.GetNumberOfCells(), repr(lo), repr(hi), g.GetCell
     c.check(int(ctype) == 10, "VTK sees tetrahedra")
 
 
+def check_paraview(c, path, expected):
+    """ParaView 5.11 itself (pvbatch, offscreen) opens the .hdf with its VTKHDF reader."""
+    script = f"""
+from paraview.simple import OpenDataFile
+r = OpenDataFile({path!r})
+r.UpdatePipeline()
+d = r.GetDataInformation()
+print(type(r).__name__, d.GetNumberOfPoints(), d.GetNumberOfCells())
+"""
+    with tempdir() as tmp:
+        py = os.path.join(tmp, "pv.py")
+        with open(py, "w") as f:
+            f.write(script)
+        proc = subprocess.run(["pvbatch", "--force-offscreen-rendering", py], capture_output=True, text=True, timeout=300)
+    words = proc.stdout.split()
+    c.check(proc.returncode == 0 and len(words) >= 3, f"pvbatch opens the container: {proc.stderr[-500:]}")
+    if len(words) >= 3:
+        c.check(words[-3] == "VTKHDFReader", f"ParaView picks its VTKHDF reader ({words[-3]})")
+        c.check(int(words[-2]) == expected["stored_points"] and int(words[-1]) == expected["cells"],
+                "ParaView sees the same points and cells as metacell info")
+
+
 def main():
     c = Checks()
     with tempdir() as tmp:
@@ -89,6 +115,7 @@ def main():
         check_h5dump(c, path)
         check_h5py(c, path)
         check_vtk(c, path, expected)
+        check_paraview(c, path, expected)
     c.finish()
 
 

@@ -346,3 +346,50 @@ TEST(Format, ZstdPluginServesH5dump) {
   // Without the plugin path, h5dump cannot decode the chunks.
   EXPECT_NE(std::system(("HDF5_PLUGIN_PATH=/nonexistent h5dump -d /VTKHDF/Points " + path.string() + " > /dev/null 2>&1").c_str()), 0);
 }
+
+// Spec §6: reading one meta-cell's slice decompresses at most about twice its own rows.
+TEST(Format, MetaCellSliceDecompressesAtMostTwiceItsBytes) {
+  ConversionReport report;
+  const TetMesh mesh = convert({"synthetic:30"}, {}, report);
+  const auto path = temp_dir() / "chunks.hdf";
+  fs::remove(path);
+  preprocess::Options po;
+  po.metacell_cells = 3000;
+  preprocess::write_container(mesh, path, po, {}, {{"synthetic:30"}, "synthetic", "", "test", ""});
+  format::ContainerReader r(path);
+  hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  auto chunk_rows = [&](const char* name) {
+    hid_t d = H5Dopen2(f, name, H5P_DEFAULT);
+    hid_t p = H5Dget_create_plist(d);
+    hsize_t c[2] = {0, 0};
+    H5Pget_chunk(p, 2, c);
+    H5Pclose(p);
+    H5Dclose(d);
+    return c[0];
+  };
+  const hsize_t cp = chunk_rows("/VTKHDF/Points"), cc = chunk_rows("/VTKHDF/Connectivity") / 4;
+  H5Fclose(f);
+  ASSERT_GT(r.info().metacells, 5);
+  for (const auto& rec : r.table()) {
+    auto touched = [](hsize_t first, hsize_t n, hsize_t chunk) { return ((first + n - 1) / chunk - first / chunk + 1) * chunk; };
+    EXPECT_LE(touched(rec.point_offset, rec.point_count, cp), 2 * static_cast<hsize_t>(rec.point_count));
+    EXPECT_LE(touched(rec.cell_offset, rec.cell_count, cc), 2 * static_cast<hsize_t>(rec.cell_count));
+  }
+  // And the reader's own count: decompressed bytes delivered vs stored bytes of the chunks touched.
+  const auto m = r.read_metacell(0);
+  EXPECT_GT(r.stats().bytes_read, 0);
+  EXPECT_GT(r.stats().compressed_bytes_read, 0);
+  EXPECT_LT(r.stats().compressed_bytes_read, r.stats().bytes_read);
+}
+
+TEST(Format, EmptyProvenanceListsRoundTrip) {
+  ConversionReport report;
+  const TetMesh mesh = convert({"synthetic:5"}, {}, report);
+  const auto path = temp_dir() / "empty_prov.hdf";
+  fs::remove(path);
+  preprocess::write_container(mesh, path, {}, {}, {});
+  format::ContainerReader r(path);
+  EXPECT_TRUE(r.info().provenance.sources.empty());
+  EXPECT_FALSE(r.info().provenance.creation_time.empty());
+  EXPECT_EQ(format::verify(path), "");
+}

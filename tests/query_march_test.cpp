@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <array>
 #include <cmath>
 #include <filesystem>
@@ -426,6 +427,8 @@ TEST(QueryArea, SphereLevelSetApproachesFourPiRSquared) {
   };
   const double h_coarse = 2.5 / 30, h_fine = 2.5 / 60;
   const double coarse = relative_error(30), fine = relative_error(60);
+  std::printf("sphere area relative error: h=%.4f -> %.2e (bound %.2e), h=%.4f -> %.2e (bound %.2e)\n", h_coarse, coarse,
+              1.5 * h_coarse * h_coarse, h_fine, fine, 1.5 * h_fine * h_fine);
   EXPECT_LT(coarse, 1.5 * (h_coarse / R) * (h_coarse / R));
   EXPECT_LT(fine, 1.5 * (h_fine / R) * (h_fine / R));
   EXPECT_LT(fine, coarse / 2.5) << "second-order convergence expected";

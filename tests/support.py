@@ -16,9 +16,9 @@ def metacell(*args, check=True):
     return proc
 
 
-def make_container(tmp, source="synthetic:20", name="c.hdf", extra=()):
+def make_container(tmp, source="synthetic:20", name="c.hdf", size=500, extra=()):
     out = os.path.join(tmp, name)
-    metacell("ingest", source, "-o", out, "--metacell-size", "500", *extra)
+    metacell("ingest", source, "-o", out, "--metacell-size", str(size), *extra)
     return out
 
 

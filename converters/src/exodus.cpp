@@ -7,6 +7,8 @@
 // counted and skipped. Quadratic elements are reordered to VTK's node order.
 #include <netcdf.h>
 
+#include <bit>
+#include <fstream>
 #include <optional>
 
 #include "field_expression.hpp"
@@ -128,6 +130,98 @@ class NetcdfFile {
   std::uintmax_t size_limit_ = 0;
 };
 
+// netCDF does not notice a classic file cut short inside its data (it reads zeros), so the header's
+// variable offsets are checked against the file size here (CDF-1 and CDF-2; other formats skip it).
+class ClassicHeader {
+ public:
+  ClassicHeader(const fs::path& file, std::string_view bytes, bool offsets64)
+      : file_(file), in_(file, bytes, 4, std::endian::native == std::endian::little), offsets64_(offsets64) {}
+
+  void check_sizes(std::uint64_t file_size) {
+    const std::uint64_t records = in_.read<std::uint32_t>("numrecs");
+    std::vector<std::uint64_t> dims;
+    std::optional<std::size_t> record_dim;
+    for (std::uint64_t d = 0, n = list_length(0x0A, "dimension list"); d < n; ++d) {
+      skip_name();
+      dims.push_back(in_.read<std::uint32_t>("dimension length"));
+      if (dims.back() == 0 && !record_dim) record_dim = dims.size() - 1;
+    }
+    skip_attributes();
+    struct Var { std::uint64_t begin, bytes; bool record; };
+    std::vector<Var> vars;
+    for (std::uint64_t v = 0, n = list_length(0x0B, "variable list"); v < n; ++v) {
+      skip_name();
+      const std::uint64_t rank = in_.read<std::uint32_t>("variable rank");
+      in_.need_items(static_cast<std::int64_t>(rank), 4, "dimension id");
+      std::uint64_t count = 1;
+      bool record = false;
+      for (std::uint64_t r = 0; r < rank; ++r) {
+        const std::uint32_t id = in_.read<std::uint32_t>("dimension id");
+        if (id >= dims.size()) in_.fail("variable uses undefined dimension " + std::to_string(id));
+        if (r == 0 && record_dim && id == *record_dim) record = true;
+        else count *= dims[id];
+      }
+      skip_attributes();
+      const std::uint64_t bytes = count * type_size(in_.read<std::uint32_t>("variable type"));
+      in_.read<std::uint32_t>("vsize");
+      const std::uint64_t begin = offsets64_ ? in_.read<std::uint64_t>("begin") : in_.read<std::uint32_t>("begin");
+      vars.push_back({begin, bytes, record});
+    }
+    const auto record_vars = std::count_if(vars.begin(), vars.end(), [](const Var& v) { return v.record; });
+    std::uint64_t record_size = 0;
+    for (const Var& v : vars)
+      if (v.record) record_size += record_vars == 1 ? v.bytes : (v.bytes + 3) / 4 * 4;
+    for (const Var& v : vars) {
+      const std::uint64_t end = v.begin + (v.record ? (records > 0 ? (records - 1) * record_size + v.bytes : 0) : v.bytes);
+      if (end > file_size)
+        throw InputError(file_, "byte offset " + std::to_string(file_size),
+                         "file truncated: its variables need " + std::to_string(end) + " bytes");
+    }
+  }
+
+ private:
+  std::uint64_t list_length(std::uint32_t tag, std::string_view what) {
+    const std::uint32_t found = in_.read<std::uint32_t>(what);
+    const std::uint32_t count = in_.read<std::uint32_t>(what);
+    if (found == 0 && count == 0) return 0;
+    if (found != tag) in_.fail("malformed netCDF header (" + std::string(what) + ")");
+    return count;
+  }
+  void skip_name() {
+    const std::uint32_t length = in_.read<std::uint32_t>("name length");
+    in_.skip((std::uint64_t{length} + 3) / 4 * 4, "name");
+  }
+  static std::uint64_t type_size(std::uint32_t type) {
+    switch (type) {
+      case 1: case 2: return 1;
+      case 3: return 2;
+      case 6: return 8;
+      default: return 4;
+    }
+  }
+  void skip_attributes() {
+    for (std::uint64_t a = 0, n = list_length(0x0C, "attribute list"); a < n; ++a) {
+      skip_name();
+      const std::uint64_t size = type_size(in_.read<std::uint32_t>("attribute type"));
+      const std::uint64_t count = in_.read<std::uint32_t>("attribute length");
+      in_.skip((count * size + 3) / 4 * 4, "attribute values");
+    }
+  }
+  const fs::path& file_;
+  io::ByteReader in_;
+  bool offsets64_;
+};
+
+void check_classic_size(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  std::error_code ec;
+  const std::uint64_t size = fs::file_size(file, ec);
+  std::string head(static_cast<std::size_t>(std::min<std::uint64_t>(size, 16 << 20)), '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  if (head.size() < 4 || head.compare(0, 3, "CDF") != 0 || (head[3] != 1 && head[3] != 2)) return;
+  ClassicHeader(file, head, head[3] == 2).check_sizes(size);
+}
+
 struct ExodusCell {
   std::uint8_t vtk = 0;        // 0 = skipped (2-D/1-D block)
   int corners = 0;             // nodes taken from each element
@@ -243,6 +337,7 @@ void read_element_variables(const NetcdfFile& nc, std::size_t step, const std::v
 
 CellMesh read_exodus(const std::filesystem::path& file, const ConvertOptions& options, ConversionReport& report) {
   const NetcdfFile nc(file);
+  check_classic_size(file);
   const std::optional<std::size_t> nodes = nc.dimension("num_nodes");
   const std::optional<std::size_t> dims = nc.dimension("num_dim");
   if (!nodes || !dims) nc.fail("dimensions", "not an Exodus II file (num_nodes or num_dim missing)");
@@ -287,7 +382,7 @@ CellMesh read_exodus(const std::filesystem::path& file, const ConvertOptions& op
   read_element_variables(nc, step, kept_blocks, mesh, report);
   report.reader = "exodus";
   io::finish_cells(mesh, file, report);
-  select_fields(mesh, options, file);
+  keep_requested_fields(mesh, options, file);
   return mesh;
 }
 

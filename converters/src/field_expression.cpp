@@ -48,7 +48,7 @@ std::string available_fields(const CellMesh& mesh) {
 }
 }  // namespace
 
-void select_fields(CellMesh& mesh, const ConvertOptions& options, const std::filesystem::path& file) {
+void keep_requested_fields(CellMesh& mesh, const ConvertOptions& options, const std::filesystem::path& file) {
   if (options.fields.empty()) return;
   std::vector<PointField> point_fields;
   std::vector<CellField> cell_fields;

@@ -19,6 +19,6 @@ std::vector<double> evaluate_expression(const std::string& expression,
 // Keeps only the fields options.fields names (all when it is empty). A requested name that is neither
 // a point nor a cell field is evaluated as an expression in x, y, z and added as a point field of that
 // name; when that fails too, the InputError lists the fields the file has.
-void select_fields(CellMesh& mesh, const ConvertOptions& options, const std::filesystem::path& file);
+void keep_requested_fields(CellMesh& mesh, const ConvertOptions& options, const std::filesystem::path& file);
 
 }  // namespace metacell::detail

@@ -401,7 +401,7 @@ CellMesh read_gmsh(const std::filesystem::path& file, const ConvertOptions& opti
   CellMesh cells = build_cell_mesh(in, mesh);
   report.reader = "gmsh";
   io::finish_cells(cells, file, report);
-  select_fields(cells, options, file);
+  keep_requested_fields(cells, options, file);
   return cells;
 }
 

@@ -144,8 +144,8 @@ class HeaderWalk {
         const auto value = count(budget);
         if (!value) return std::nullopt;
         n = *value;
+        if (n > budget / points) return std::nullopt;  // checked before multiplying: no overflow
         points *= n;
-        if (points > budget) return std::nullopt;
       }
       total += points;
       if (total > budget) return std::nullopt;
@@ -341,6 +341,8 @@ std::optional<AsciiPlan> ascii_header(const std::vector<Token>& tokens, bool mul
       if (!value || *value < 1 || *value > static_cast<std::int64_t>(tokens.size())) return std::nullopt;
       n = *value;
     }
+    const auto budget = static_cast<std::int64_t>(tokens.size());
+    if (d[0] > budget / d[1] || d[0] * d[1] > budget / d[2]) return std::nullopt;  // no overflow
     total += point_count(d);
     if (total > static_cast<std::int64_t>(tokens.size())) return std::nullopt;
     plan.dims.push_back(d);

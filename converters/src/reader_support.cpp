@@ -3,6 +3,7 @@
 
 #include <charconv>
 #include <fstream>
+#include <map>
 #include <sstream>
 
 namespace metacell::detail::io {
@@ -129,7 +130,8 @@ void check_count(const std::filesystem::path& file, const std::string& place, st
                  std::size_t min_bytes_each, std::size_t bytes_left, std::string_view what) {
   if (count < 0) throw InputError(file, place, std::string(what) + " count " + std::to_string(count) + " is negative");
   const auto items = static_cast<std::uint64_t>(count);
-  if (min_bytes_each > 0 && items > bytes_left / min_bytes_each)
+  // +1: the last text item needs no separator after it.
+  if (min_bytes_each > 0 && items > (bytes_left + 1) / min_bytes_each)
     throw InputError(file, place,
                      std::string(what) + " count " + std::to_string(count) + " cannot fit in the " +
                          std::to_string(bytes_left) + " bytes left in the file");
@@ -195,26 +197,33 @@ void append_cell(CellMesh& mesh, std::uint8_t vtk_type, std::span<const std::int
 }
 
 namespace {
+// Builds the place text only on failure: this runs once per cell of meshes with millions of them.
+[[noreturn]] void cell_error(const std::filesystem::path& file, std::size_t c, const std::string& what) {
+  throw InputError(file, "cell " + std::to_string(c), what);
+}
+
 void validate_cell(const CellMesh& mesh, const std::filesystem::path& file, std::size_t c) {
-  const std::string place = "cell " + std::to_string(c);
   const std::uint8_t type = mesh.types[c];
   const int dimension = cell_dimension(type);
-  if (dimension < 0)
-    throw InputError(file, place, "unsupported cell type " + std::to_string(type));
+  if (dimension < 0) cell_error(file, c, "unsupported cell type " + std::to_string(type));
   const std::int64_t begin = mesh.offsets[c], end = mesh.offsets[c + 1];
   if (begin < 0 || end < begin || end > static_cast<std::int64_t>(mesh.connectivity.size()))
-    throw InputError(file, place, "cell offsets out of range");
+    cell_error(file, c, "cell offsets out of range");
   const int expected = cell_node_count(type);
   if (expected > 0 && end - begin != expected)
-    throw InputError(file, place,
-                     cell_type_name(type) + " has " + std::to_string(end - begin) + " nodes, expected " +
-                         std::to_string(expected));
+    cell_error(file, c, cell_type_name(type) + " has " + std::to_string(end - begin) + " nodes, expected " + std::to_string(expected));
   const auto points = static_cast<std::int64_t>(mesh.points.size());
   for (std::int64_t k = begin; k < end; ++k)
-    if (mesh.connectivity[k] < 0 || mesh.connectivity[k] >= points)
-      throw InputError(file, place,
-                       "point index " + std::to_string(mesh.connectivity[k]) + " out of range [0, " +
-                           std::to_string(points) + ")");
+    if (mesh.connectivity[static_cast<std::size_t>(k)] < 0 || mesh.connectivity[static_cast<std::size_t>(k)] >= points)
+      cell_error(file, c, "point index " + std::to_string(mesh.connectivity[static_cast<std::size_t>(k)]) + " out of range [0, " +
+                              std::to_string(points) + ")");
+}
+
+void count_types(const std::vector<std::uint8_t>& types, std::map<std::string, std::int64_t>& counts) {
+  std::array<std::int64_t, 256> per_type{};
+  for (const std::uint8_t type : types) ++per_type[type];
+  for (std::size_t t = 0; t < per_type.size(); ++t)
+    if (per_type[t] > 0) counts[cell_type_name(static_cast<std::uint8_t>(t))] += per_type[t];
 }
 }  // namespace
 
@@ -236,40 +245,52 @@ void finish_cells(CellMesh& mesh, const std::filesystem::path& file, ConversionR
   // Cell fields hold the unstructured cells first, then the structured blocks' cells.
   std::size_t block_cells = 0;
   for (const StructuredBlock& block : mesh.blocks)
-    block_cells += static_cast<std::size_t>(std::max<std::int64_t>(block.dims[0] - 1, 0) *
-                                            std::max<std::int64_t>(block.dims[1] - 1, 0) *
-                                            std::max<std::int64_t>(block.dims[2] - 1, 0));
+    // As VTK counts them: a flat direction counts as one layer.
+    block_cells += static_cast<std::size_t>(std::max<std::int64_t>(block.dims[0] - 1, 1) *
+                                            std::max<std::int64_t>(block.dims[1] - 1, 1) *
+                                            std::max<std::int64_t>(block.dims[2] - 1, 1));
   for (const CellField& field : mesh.cell_fields)
     if (field.values.size() != mesh.types.size() + block_cells)
       throw InputError(file, "cell field " + field.name, "has " + std::to_string(field.values.size()) +
                                                              " values for " + std::to_string(mesh.types.size() + block_cells) + " cells");
 
-  // Compact in place: keep 3-D cells (and their cell-field values), count the rest.
+  // Usually every cell is 3-D: validate and count without copying the (possibly huge) arrays.
+  bool all_volume_cells = true;
+  for (std::size_t c = 0; c < mesh.types.size(); ++c) {
+    validate_cell(mesh, file, c);
+    all_volume_cells = all_volume_cells && cell_dimension(mesh.types[c]) == 3;
+  }
+  for (const CellField& field : mesh.cell_fields)
+    for (std::size_t c = 0; c < field.values.size(); ++c)
+      if (!std::isfinite(field.values[c]))
+        throw InputError(file, "cell field " + field.name + ", cell " + std::to_string(c), "value is NaN or infinite");
+  if (all_volume_cells) {
+    count_types(mesh.types, report.cells_in_by_type);
+    report.points_in += static_cast<std::int64_t>(mesh.points.size());
+    report.cells_in += static_cast<std::int64_t>(mesh.types.size() + block_cells);
+    if (block_cells > 0) report.cells_in_by_type["structured_hexahedron"] += static_cast<std::int64_t>(block_cells);
+    return;
+  }
+
+  // Otherwise compact: keep 3-D cells (and their cell-field values), count the rest.
   std::vector<std::uint8_t> types;
   std::vector<std::int64_t> offsets{0};
   std::vector<std::int64_t> connectivity;
   std::vector<std::vector<double>> kept_values(mesh.cell_fields.size());
   connectivity.reserve(mesh.connectivity.size());
   for (std::size_t c = 0; c < mesh.types.size(); ++c) {
-    validate_cell(mesh, file, c);
     const std::uint8_t type = mesh.types[c];
     if (cell_dimension(type) < 3) {
       ++report.cells_skipped_by_type[cell_type_name(type)];
       continue;
     }
-    ++report.cells_in_by_type[cell_type_name(type)];
     types.push_back(type);
     connectivity.insert(connectivity.end(), mesh.connectivity.begin() + mesh.offsets[c],
                         mesh.connectivity.begin() + mesh.offsets[c + 1]);
     offsets.push_back(static_cast<std::int64_t>(connectivity.size()));
-    for (std::size_t f = 0; f < mesh.cell_fields.size(); ++f) {
-      const double v = mesh.cell_fields[f].values[c];
-      if (!std::isfinite(v))
-        throw InputError(file, "cell field " + mesh.cell_fields[f].name + ", cell " + std::to_string(c),
-                         "value is NaN or infinite");
-      kept_values[f].push_back(v);
-    }
+    for (std::size_t f = 0; f < mesh.cell_fields.size(); ++f) kept_values[f].push_back(mesh.cell_fields[f].values[c]);
   }
+  count_types(types, report.cells_in_by_type);
   mesh.types = std::move(types);
   mesh.offsets = std::move(offsets);
   mesh.connectivity = std::move(connectivity);

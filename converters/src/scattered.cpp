@@ -181,7 +181,7 @@ CellMesh read_scattered(const std::filesystem::path& file, const ConvertOptions&
   }
   report.reader = ext == ".csv" ? "csv+delaunay" : "xyz+delaunay";
   io::finish_cells(mesh, file, report);
-  select_fields(mesh, options, file);
+  keep_requested_fields(mesh, options, file);
   return mesh;
 }
 

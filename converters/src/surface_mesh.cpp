@@ -2,17 +2,19 @@
 // tetrahedra by TetGen, with a point field from an expression in x, y, z or the unsigned distance to
 // the input surface ("distance", the default).
 //
-// The surface is checked first (every edge used by exactly two faces) so an open or non-manifold
-// input gets a message naming the edge; TetGen then detects self-intersections itself (it throws an
-// int exit code, converted to an InputError here).
+// The surface is checked first — every edge used by exactly two faces, no two triangles crossing —
+// so bad input gets a message naming the edge or the triangles. The self-intersection test is ours
+// because Debian's TetGen 1.5.0 crashes while unwinding from its own self-intersection error; its
+// other failures (an int exit code thrown) become InputErrors here.
 #include <tetgen.h>
 
 #include <memory>
+#include <sstream>
 
 #include "field_expression.hpp"
 #include "reader_support.hpp"
 #include "readers.hpp"
-#include "surface_distance.hpp"
+#include "surface_geometry.hpp"
 #include "surface_readers.hpp"
 
 namespace metacell::detail {
@@ -53,8 +55,29 @@ void fill_tetgen_input(const PolygonSurface& surface, tetgenio& in) {
   }
 }
 
+std::string triangle_text(const PolygonSurface& surface, const std::array<std::int64_t, 3>& t) {
+  std::ostringstream text;
+  text.precision(9);
+  for (int k = 0; k < 3; ++k) {
+    const auto& p = surface.points[static_cast<std::size_t>(t[static_cast<std::size_t>(k)])];
+    text << (k ? ", " : "") << "(" << p[0] << ", " << p[1] << ", " << p[2] << ")";
+  }
+  return text.str();
+}
+
+void check_no_self_intersection(const PolygonSurface& surface, const fs::path& file) {
+  const std::vector<std::array<std::int64_t, 3>> triangles = triangulate_faces(surface);
+  const auto crossing = find_self_intersection(surface.points, triangles);
+  if (crossing)
+    throw InputError(file, "surface triangles " + std::to_string(crossing->first) + " and " + std::to_string(crossing->second),
+                     "the surface intersects itself: triangle " + triangle_text(surface, triangles[crossing->first]) +
+                         " crosses triangle " + triangle_text(surface, triangles[crossing->second]));
+}
+
 std::string tetgen_switches(const ConvertOptions& options) {
-  std::string switches = "pzQ";
+  // p180: keep every input facet as given. TetGen's default merges neighbours within 0.1 degree of
+  // coplanar and re-triangulates them, which moves the boundary (Vase.stl lost 1e-8 of its volume).
+  std::string switches = "p180zQ";
   if (options.tetgen_quality > 0) switches += "q" + std::to_string(options.tetgen_quality);
   if (options.tetgen_max_volume > 0) switches += "a" + std::to_string(options.tetgen_max_volume);
   return switches;
@@ -99,6 +122,7 @@ PointField surface_field(const fs::path& file, const ConvertOptions& options, co
 CellMesh mesh_surface(const std::filesystem::path& file, const ConvertOptions& options, ConversionReport& report) {
   const PolygonSurface surface = read_surface(file);
   check_watertight(surface, file);
+  check_no_self_intersection(surface, file);
   if (options.fields.size() > 1)
     throw InputError(file, "fields", "a surface input takes one field (an expression in x, y, z, or \"distance\")");
 

@@ -103,7 +103,10 @@ PolygonSurface read_stl_binary(const fs::path& file, std::string_view content) {
 
 PolygonSurface read_stl(const fs::path& file, std::string_view content) {
   // "solid" also starts some binary headers: ASCII only when the size does not match a binary file.
-  const bool looks_ascii = lower(content.substr(0, 5)) == "solid";
+  // A text STL's first bytes hold "facet" or "endsolid" and no NUL; binary headers may say "solid" too.
+  const std::string head = lower(content.substr(0, 512));
+  const bool looks_ascii = head.rfind("solid", 0) == 0 && head.find('\0') == std::string::npos &&
+                           (head.find("facet") != std::string::npos || head.find("endsolid") != std::string::npos);
   if (looks_ascii && content.size() >= 84) {
     std::uint32_t count = 0;
     std::memcpy(&count, content.data() + 80, 4);

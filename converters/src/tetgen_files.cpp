@@ -107,7 +107,7 @@ CellMesh read_tetgen(const std::vector<std::filesystem::path>& inputs, const Con
   read_ele_file(ele_file, nodes.first_index, mesh);
   report.reader = "tetgen";
   io::finish_cells(mesh, ele_file, report);
-  select_fields(mesh, options, ele_file);
+  keep_requested_fields(mesh, options, ele_file);
   return mesh;
 }
 

@@ -246,7 +246,7 @@ struct Dataset {
 void read_points(LegacyStream& in, Dataset& d) {
   const std::int64_t n = in.integer("point count");
   const DataType type = parse_type(in, in.token("point data type"));
-  in.check_count(n, in.binary() ? 3.0 * static_cast<double>(type.size) : 6, "point");
+  in.check_count(n, 0.5, "point");  // bounds 3n; read_values checks the exact size where the data start
   const std::vector<double> xyz = read_values(in, 3 * n, type, "POINTS");
   d.mesh.points.resize(static_cast<std::size_t>(n));
   for (std::size_t p = 0; p < d.mesh.points.size(); ++p) d.mesh.points[p] = {xyz[3 * p], xyz[3 * p + 1], xyz[3 * p + 2]};
@@ -440,7 +440,7 @@ bool read_attribute(LegacyStream& in, Dataset& d, const std::string& keyword) {
 void start_attributes(LegacyStream& in, Dataset& d, bool point) {
   d.attributes.point = point;
   d.attributes.count = in.integer(point ? "POINT_DATA count" : "CELL_DATA count");
-  in.check_count(d.attributes.count, 0, "attribute");
+  in.check_count(d.attributes.count, 0.1, "attribute");  // bounds count * components
 }
 
 // ---------------------------------------------------------------- assembling the mesh
@@ -467,10 +467,10 @@ std::int64_t structured_cell_count(const std::array<std::int64_t, 3>& dims) {
 }
 
 void finish_structured(LegacyStream& in, Dataset& d) {
-  if (d.dims[0] == 0) throw InputError(in.file(), "", "DATASET " + d.type + " without DIMENSIONS");
+  if (d.dims[0] == 0) in.fail("end of file: DATASET " + d.type + " without DIMENSIONS");
   const std::int64_t n = d.dims[0] * d.dims[1] * d.dims[2];
   if (d.type == "structured_grid") {
-    if (!d.have_points) throw InputError(in.file(), "", "STRUCTURED_GRID without POINTS");
+    if (!d.have_points) in.fail("end of file: STRUCTURED_GRID without POINTS");
     if (static_cast<std::int64_t>(d.mesh.points.size()) != n)
       throw InputError(in.file(), "POINTS", std::to_string(d.mesh.points.size()) + " points for DIMENSIONS of " + std::to_string(n));
   } else {
@@ -487,12 +487,12 @@ void finish_structured(LegacyStream& in, Dataset& d) {
 }
 
 void finish_unstructured(LegacyStream& in, Dataset& d) {
-  if (!d.have_points) throw InputError(in.file(), "", "UNSTRUCTURED_GRID without POINTS");
+  if (!d.have_points) in.fail("end of file: UNSTRUCTURED_GRID without POINTS");
   if (!d.have_cells) d.mesh.offsets.assign(1, 0);
   const std::size_t cells = d.mesh.offsets.size() - 1;
-  if (d.have_cells && !d.have_types) throw InputError(in.file(), "CELL_TYPES", "missing (CELLS has " + std::to_string(cells) + " cells)");
+  if (d.have_cells && !d.have_types) in.fail("end of file without CELL_TYPES (CELLS has " + std::to_string(cells) + " cells)");
   if (d.mesh.types.size() != cells)
-    throw InputError(in.file(), "CELL_TYPES", std::to_string(d.mesh.types.size()) + " types for " + std::to_string(cells) + " cells");
+    in.fail("CELL_TYPES has " + std::to_string(d.mesh.types.size()) + " types for " + std::to_string(cells) + " cells");
   const auto points = static_cast<std::int64_t>(d.mesh.points.size());
   for (std::size_t c = 0; c < cells; ++c) {
     const std::int64_t size = d.mesh.offsets[c + 1] - d.mesh.offsets[c];

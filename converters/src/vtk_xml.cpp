@@ -262,6 +262,7 @@ class VtkXmlFile {
       if (error != std::errc() || stop != token.data() + token.size())
         fail(node, "ascii value " + std::to_string(values.size()) + " '" + std::string(token) + "' is not a number");
       if (values.size() == count) fail(node, "holds more than the " + std::to_string(count) + " values expected");
+      if (!std::isfinite(value)) fail(node, "ascii value " + std::to_string(values.size()) + " is NaN or infinite");
       values.push_back(static_cast<T>(value));
       pos = end;
     }
@@ -284,8 +285,20 @@ class VtkXmlFile {
     return v;
   }
 
-  std::vector<unsigned char> read_payload(const pugi::xml_node& node, std::uint64_t expected_bytes, ByteSource& source) {
-    const std::string name = "array '" + std::string(node.attribute("Name").as_string()) + "'";
+  // What an array's binary header announced, validated against the piece and the file.
+  struct Payload {
+    std::string name;
+    std::uint64_t bytes = 0;                    // decoded size
+    std::uint64_t block_size = 0, last_block = 0;
+    std::vector<std::uint64_t> compressed_sizes;  // empty when not compressed
+  };
+
+  // Reads and checks the header before anything is allocated for the data.
+  Payload read_payload_header(const pugi::xml_node& node, std::uint64_t expected_bytes, ByteSource& source) {
+    Payload payload;
+    payload.name = "array '" + std::string(node.attribute("Name").as_string()) + "'";
+    const std::string& name = payload.name;
+    payload.bytes = expected_bytes;
     if (compressor_.empty()) {
       const std::uint64_t stored = read_header_word(source, name + " size header");
       if (stored != expected_bytes)
@@ -294,48 +307,46 @@ class VtkXmlFile {
       if (stored > source.bytes_left())
         throw InputError(file_, source.place(), name + " needs " + std::to_string(stored) + " bytes, the file has " +
                                                     std::to_string(source.bytes_left()) + " left");
-      std::vector<unsigned char> bytes(stored);
-      source.read(bytes.data(), bytes.size(), name);
-      return bytes;
+      return payload;
     }
-    return read_compressed(name, expected_bytes, source);
-  }
-
-  std::vector<unsigned char> read_compressed(const std::string& name, std::uint64_t expected_bytes, ByteSource& source) {
     const std::uint64_t blocks = read_header_word(source, name + " block count");
-    const std::uint64_t block_size = read_header_word(source, name + " block size");
+    payload.block_size = read_header_word(source, name + " block size");
     const std::uint64_t last_size = read_header_word(source, name + " last block size");
     if (blocks > source.bytes_left() / header_size_)
       throw InputError(file_, source.place(), name + " block count " + std::to_string(blocks) + " does not fit in the file");
-    const std::uint64_t last = last_size == 0 ? block_size : last_size;
-    const std::uint64_t total = blocks == 0 ? 0 : (blocks - 1) * block_size + last;
-    if (total != expected_bytes || (blocks > 0 && (block_size == 0 || last > block_size)))
+    payload.last_block = last_size == 0 ? payload.block_size : last_size;
+    const std::uint64_t total = blocks == 0 ? 0 : (blocks - 1) * payload.block_size + payload.last_block;
+    if (total != expected_bytes || (blocks > 0 && (payload.block_size == 0 || payload.last_block > payload.block_size)))
       throw InputError(file_, source.place(), name + " compression header describes " + std::to_string(total) +
                                                   " bytes, the piece needs " + std::to_string(expected_bytes));
-    std::vector<std::uint64_t> compressed_sizes(blocks);
+    payload.compressed_sizes.resize(blocks);
     std::uint64_t compressed_total = 0;
-    for (std::uint64_t& size : compressed_sizes) {
+    for (std::uint64_t& size : payload.compressed_sizes) {
       size = read_header_word(source, name + " compressed block size");
       compressed_total += size;
     }
-    if (compressed_total > source.bytes_left())
-      throw InputError(file_, source.place(), name + " compressed blocks need " + std::to_string(compressed_total) +
-                                                  " bytes, the file has " + std::to_string(source.bytes_left()) + " left");
-    std::vector<unsigned char> bytes(total);
+    // zlib cannot expand more than ~1032:1, so the decoded size is bounded by the file too.
+    if (compressed_total > source.bytes_left() || total / 1032 > compressed_total + blocks)
+      throw InputError(file_, source.place(), name + " compressed blocks (" + std::to_string(compressed_total) +
+                                                  " bytes) do not fit the file or cannot hold " + std::to_string(total) + " bytes");
+    return payload;
+  }
+
+  void read_payload_data(const Payload& payload, ByteSource& source, unsigned char* out) {
+    if (payload.compressed_sizes.empty() && compressor_.empty()) return source.read(out, payload.bytes, payload.name);
     std::vector<unsigned char> compressed;
-    for (std::uint64_t b = 0; b < blocks; ++b) {
+    const std::size_t blocks = payload.compressed_sizes.size();
+    for (std::size_t b = 0; b < blocks; ++b) {
       const std::string place = source.place();
-      compressed.resize(compressed_sizes[b]);
-      source.read(compressed.data(), compressed.size(), name + " block " + std::to_string(b));
-      const std::uint64_t want = b + 1 == blocks ? last : block_size;
+      compressed.resize(payload.compressed_sizes[b]);
+      source.read(compressed.data(), compressed.size(), payload.name + " block " + std::to_string(b));
+      const std::uint64_t want = b + 1 == blocks ? payload.last_block : payload.block_size;
       uLongf produced = static_cast<uLongf>(want);
-      const int status = uncompress(bytes.data() + b * block_size, &produced, compressed.data(),
-                                    static_cast<uLong>(compressed.size()));
+      const int status = uncompress(out + b * payload.block_size, &produced, compressed.data(), static_cast<uLong>(compressed.size()));
       if (status != Z_OK || produced != want)
-        throw InputError(file_, place, name + " block " + std::to_string(b) + ": zlib cannot decompress it (" +
+        throw InputError(file_, place, payload.name + " block " + std::to_string(b) + ": zlib cannot decompress it (" +
                                            (status == Z_OK ? "wrong size" : zError(status)) + ")");
     }
-    return bytes;
   }
 
   template <class T>
@@ -356,8 +367,24 @@ class VtkXmlFile {
   }
 
   template <class T>
+  static bool stored_as(const NumberType& type) {
+    return type.size == sizeof(T) && type.is_float == std::is_floating_point_v<T> && type.is_signed == std::is_signed_v<T>;
+  }
+
+  template <class T>
   std::vector<T> read_binary(const pugi::xml_node& node, const NumberType& type, std::uint64_t count, ByteSource& source) {
-    std::vector<unsigned char> bytes = read_payload(node, count * type.size, source);
+    const Payload payload = read_payload_header(node, count * type.size, source);
+    if (stored_as<T>(type) && !swap_) {
+      // Same type and byte order: straight into the result (the big arrays: Int64 ids, Float64).
+      std::vector<T> values(count);
+      read_payload_data(payload, source, reinterpret_cast<unsigned char*>(values.data()));
+      if constexpr (std::is_floating_point_v<T>)
+        for (std::size_t i = 0; i < values.size(); ++i)
+          if (!std::isfinite(values[i])) fail(node, "value " + std::to_string(i) + " is NaN or infinite");
+      return values;
+    }
+    std::vector<unsigned char> bytes(payload.bytes);
+    read_payload_data(payload, source, bytes.data());
     return convert<T>(node, type, bytes);
   }
 
@@ -534,7 +561,7 @@ void read_unstructured_piece(VtkXmlFile& vtk, const pugi::xml_node& piece, bool 
       previous = offsets[c];
     }
     const pugi::xml_node connectivity_node = data_array(vtk, cells, "connectivity");
-    const std::vector<std::int64_t> connectivity = vtk.read_array<std::int64_t>({connectivity_node, previous, 1});
+    std::vector<std::int64_t> connectivity = vtk.read_array<std::int64_t>({connectivity_node, previous, 1});
     if (mesh.offsets.empty()) mesh.offsets.push_back(0);
     const auto base = static_cast<std::int64_t>(mesh.connectivity.size());
     for (std::size_t c = 0; c < offsets.size(); ++c) {
@@ -546,8 +573,11 @@ void read_unstructured_piece(VtkXmlFile& vtk, const pugi::xml_node& piece, bool 
       if (connectivity[k] < 0 || connectivity[k] >= point_count)
         vtk.fail(connectivity_node, "connectivity entry " + std::to_string(k) + " = " + std::to_string(connectivity[k]) +
                                         " is out of range [0, " + std::to_string(point_count) + ")");
-      mesh.connectivity.push_back(point_offset + connectivity[k]);
+      connectivity[k] += point_offset;
     }
+    // One piece (the usual, and the big case): take the array instead of copying it.
+    if (mesh.connectivity.empty()) mesh.connectivity = std::move(connectivity);
+    else mesh.connectivity.insert(mesh.connectivity.end(), connectivity.begin(), connectivity.end());
   }
   append_fields(vtk, piece.child("PointData"), point_count, first_piece, mesh.point_fields);
   append_fields(vtk, piece.child("CellData"), cell_count, first_piece, mesh.cell_fields);
@@ -571,7 +601,7 @@ void read_structured_piece(VtkXmlFile& vtk, const pugi::xml_node& piece, bool fi
     block.dims[d] = extent[2 * d + 1] - extent[2 * d] + 1;
     if (block.dims[d] < 1 || block.dims[d] > (std::int64_t{1} << 31)) vtk.fail(piece, "invalid Extent '" + extent_text + "'");
     point_count *= block.dims[d];
-    cell_count *= std::max<std::int64_t>(block.dims[d] - 1, 0);
+    cell_count *= std::max<std::int64_t>(block.dims[d] - 1, 1);  // VTK: a flat direction is one layer
     if (point_count > (std::int64_t{1} << 40)) vtk.fail(piece, "Extent '" + extent_text + "' is too large");
   }
   block.point_offset = static_cast<std::int64_t>(mesh.points.size());
@@ -601,7 +631,7 @@ CellMesh read_vtk_xml(const std::filesystem::path& file, const ConvertOptions& o
   if (first_piece) vtk.fail(grid, "has no <Piece>");
   report.reader = structured ? "vts" : "vtu";
   io::finish_cells(mesh, file, report);
-  select_fields(mesh, options, file);
+  keep_requested_fields(mesh, options, file);
   return mesh;
 }
 

@@ -92,6 +92,12 @@ void write_attr_strs(hid_t obj, const char* name, const std::vector<std::string>
   H5Tset_cset(type, H5T_CSET_UTF8);
   std::vector<const char*> ptrs;
   for (const auto& v : values) ptrs.push_back(v.c_str());
+  if (values.empty()) {  // an empty list: a null dataspace, nothing to write
+    if (H5Aexists(obj, name) > 0) H5Adelete(obj, name);
+    Id space(H5Screate(H5S_NULL));
+    check(H5Acreate2(obj, name, type, space, H5P_DEFAULT, H5P_DEFAULT), std::string("cannot create attribute ") + name);
+    return;
+  }
   Id space = values.size() == 1 ? Id(H5Screate(H5S_SCALAR)) : attr_space(values.size());
   write_attr(obj, name, type, type, space, ptrs.data());
 }
@@ -123,6 +129,7 @@ std::vector<std::string> read_attr_strs(hid_t obj, const char* name, const std::
   const hssize_t n = H5Sget_simple_extent_npoints(space);
   if (n < 0 || n > (1 << 20)) throw FormatError(context + ": attribute " + name + " has a bad size");
   std::vector<std::string> out;
+  if (n == 0) return out;
   if (H5Tis_variable_str(type) > 0) {
     Id mem(H5Tcopy(H5T_C_S1));
     H5Tset_size(mem, H5T_VARIABLE);

@@ -47,6 +47,14 @@ format::MetaCell make_metacell(const TetMesh& mesh, const std::vector<std::int64
   return m;
 }
 
+std::int64_t distinct_vertices(const TetMesh& mesh, const std::vector<std::int64_t>& tet_ids) {
+  std::vector<std::int64_t> v;
+  v.reserve(tet_ids.size() * 4);
+  for (auto t : tet_ids) v.insert(v.end(), mesh.tets[static_cast<std::size_t>(t)].begin(), mesh.tets[static_cast<std::size_t>(t)].end());
+  std::sort(v.begin(), v.end());
+  return std::unique(v.begin(), v.end()) - v.begin();
+}
+
 }  // namespace
 
 Report write_container(const TetMesh& mesh, const std::filesystem::path& out, const Options& options,
@@ -78,17 +86,18 @@ Report write_container(const TetMesh& mesh, const std::filesystem::path& out, co
   const auto boundary = boundary_faces(mesh.tets);
 
   // Chunks of at most half the smallest meta-cell: a slice then decompresses < 2x its own bytes.
-  std::int64_t min_cells = ntets, max_cells = 0;
+  std::int64_t min_cells = ntets, max_cells = 0, min_points = static_cast<std::int64_t>(mesh.points.size());
   for (const auto& m : members) {
     min_cells = std::min<std::int64_t>(min_cells, static_cast<std::int64_t>(m.size()));
     max_cells = std::max<std::int64_t>(max_cells, static_cast<std::int64_t>(m.size()));
+    min_points = std::min(min_points, distinct_vertices(mesh, m));
   }
   format::Schema schema;
   schema.point_precision = mesh.points_need_float64 ? format::Precision::float64 : format::Precision::float32;
   for (const auto& f : mesh.fields)
     schema.fields.push_back({f.name, f.units, f.was_float64 ? format::Precision::float64 : format::Precision::float32});
   schema.chunk_cells = std::clamp<std::int64_t>(min_cells / 2, 64, 1 << 16);
-  schema.chunk_points = std::clamp<std::int64_t>(min_cells / 12, 64, 1 << 16);  // ~1 point per 5-6 tets
+  schema.chunk_points = std::clamp<std::int64_t>(min_points / 2, 64, 1 << 16);
 
   Report report;
   report.seconds_partition = seconds_since(t0);

@@ -11,7 +11,7 @@
 namespace metacell::query::cleanup {
 namespace {
 
-constexpr std::size_t kSlots = 64;
+constexpr std::size_t kSlots = 512;  // a host guards one scratch file per worker
 constexpr std::size_t kPathBytes = 4096;
 
 struct Slot {

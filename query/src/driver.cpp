@@ -10,6 +10,7 @@
 
 #include <unistd.h>
 
+#include <array>
 #include <chrono>
 #include <csignal>
 #include <cstdint>
@@ -252,6 +253,37 @@ std::filesystem::path scratch_folder(const DriverOptions& o) {
   return o.output.parent_path().empty() ? std::filesystem::path(".") : o.output.parent_path();
 }
 
+// Named after the host's pid, so the host knows every worker's file without being told and can
+// remove them all if the run is killed (a worker killed outright cannot clean up after itself).
+std::filesystem::path scratch_path(const DriverOptions& o, std::int64_t run_token, int rank) {
+  return scratch_folder(o) /
+         (".metacell-query." + std::to_string(run_token) + ".rank" + std::to_string(rank) + ".pieces");
+}
+
+// The host's safety net for the workers' scratch files.
+class ScratchGuard {
+ public:
+  ScratchGuard(const DriverOptions& o, std::int64_t run_token, int ranks) {
+    for (int r = 1; r < ranks; ++r) {
+      paths_.push_back(scratch_path(o, run_token, r));
+      slots_.push_back(cleanup::add(paths_.back()));
+    }
+  }
+  ~ScratchGuard() {
+    for (std::size_t i = 0; i < paths_.size(); ++i) {
+      std::error_code ignored;
+      std::filesystem::remove(paths_[i], ignored);
+      cleanup::forget(slots_[i]);
+    }
+  }
+  ScratchGuard(const ScratchGuard&) = delete;
+  ScratchGuard& operator=(const ScratchGuard&) = delete;
+
+ private:
+  std::vector<std::filesystem::path> paths_;
+  std::vector<int> slots_;
+};
+
 // Every output is first written under a staging name, then all are renamed: a failure while
 // writing the k-th surface leaves none of them behind.
 class StagedOutputs {
@@ -392,7 +424,7 @@ int run_alone(const DriverOptions& o, const std::vector<std::filesystem::path>& 
 
 // --- several ranks ---
 
-std::vector<std::int64_t> receive_int64s(int source, int tag, MPI_Status* status_out = nullptr) {
+std::vector<std::int64_t> receive_int64s(int source, int tag) {
   MPI_Status status;
   mpi_check(MPI_Probe(source, tag, MPI_COMM_WORLD, &status), "MPI_Probe");
   int count = 0;
@@ -400,7 +432,6 @@ std::vector<std::int64_t> receive_int64s(int source, int tag, MPI_Status* status
   std::vector<std::int64_t> data(static_cast<std::size_t>(count));
   mpi_check(MPI_Recv(data.data(), count, MPI_INT64_T, status.MPI_SOURCE, tag, MPI_COMM_WORLD, MPI_STATUS_IGNORE),
             "MPI_Recv");
-  if (status_out) *status_out = status;
   return data;
 }
 
@@ -488,7 +519,8 @@ void work_static(Worker& worker, const std::vector<Job>& jobs, int worker_index,
   for (std::size_t i = last - first; i < most; ++i) worker.idle_read();
 }
 
-int run_worker(const DriverOptions& o, std::size_t field, std::vector<Job>& jobs, MPI_Comm workers_comm) {
+int run_worker(const DriverOptions& o, std::size_t field, std::int64_t run_token, std::vector<Job>& jobs,
+               MPI_Comm workers_comm) {
   int rank = 0, workers = 0, worker_index = 0;
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);
   MPI_Comm_size(workers_comm, &workers);
@@ -499,8 +531,7 @@ int run_worker(const DriverOptions& o, std::size_t field, std::vector<Job>& jobs
   std::optional<ScratchWriter> scratch;
   try {
     format::ContainerReader reader(o.input, {o.io, workers_comm});
-    const std::string name = ".metacell-query." + std::to_string(::getpid()) + ".rank" + std::to_string(rank) + ".pieces";
-    scratch.emplace(scratch_folder(o) / name);
+    scratch.emplace(scratch_path(o, run_token, rank));
     Worker worker(reader, field, o, rank, 1, [&](std::uint32_t iso, std::int64_t metacell, SurfacePiece&& piece) {
       scratch->put(iso, metacell, piece);
     });
@@ -524,11 +555,19 @@ int run_worker(const DriverOptions& o, std::size_t field, std::vector<Job>& jobs
 }
 
 int run_host(const DriverOptions& o, const Plan& plan, format::ContainerReader& reader,
-             const std::vector<std::filesystem::path>& outputs, int ranks, Clock::time_point start) {
+             const std::vector<std::filesystem::path>& outputs, std::int64_t run_token, int ranks,
+             Clock::time_point start) {
   const int workers = ranks - 1;
+  const ScratchGuard guard(o, run_token, ranks);
+  std::vector<WorkerReport> reports;
+  try {
+    reports = o.schedule == Schedule::dynamic ? host_dynamic(plan, workers) : host_collect(workers);
+  } catch (const std::exception& e) {
+    // Workers may be blocked waiting for a job that will never come: nothing orderly is left.
+    report_error(std::string("host: ") + e.what());
+    MPI_Abort(MPI_COMM_WORLD, 1);
+  }
   int code = guarded([&] {
-    const std::vector<WorkerReport> reports =
-        o.schedule == Schedule::dynamic ? host_dynamic(plan, workers) : host_collect(workers);
     std::string errors;
     for (const WorkerReport& r : reports)
       if (!r.error.empty()) errors += (errors.empty() ? "" : "; ") + std::string("worker rank ") + std::to_string(r.rank) + ": " + r.error;
@@ -581,15 +620,16 @@ int run_driver(const DriverOptions& o) {
       plan = make_plan(*reader, o, seconds_since(t0));
     });
   if (broadcast_code(code) != 0) return code;
-  std::int64_t field = static_cast<std::int64_t>(plan.field);
-  mpi_check(MPI_Bcast(&field, 1, MPI_INT64_T, kHost, MPI_COMM_WORLD), "MPI_Bcast");
+  std::array<std::int64_t, 2> setup{static_cast<std::int64_t>(plan.field), static_cast<std::int64_t>(::getpid())};
+  mpi_check(MPI_Bcast(setup.data(), 2, MPI_INT64_T, kHost, MPI_COMM_WORLD), "MPI_Bcast");
+  const auto [field, run_token] = setup;
   std::vector<Job> jobs = plan.jobs;
   if (o.schedule == Schedule::fixed) broadcast_jobs(jobs);
 
   MPI_Comm workers_comm = MPI_COMM_NULL;
   mpi_check(MPI_Comm_split(MPI_COMM_WORLD, rank == kHost ? MPI_UNDEFINED : 1, rank, &workers_comm), "MPI_Comm_split");
-  if (rank == kHost) return run_host(o, plan, *reader, outputs, ranks, start);
-  code = run_worker(o, static_cast<std::size_t>(field), jobs, workers_comm);
+  if (rank == kHost) return run_host(o, plan, *reader, outputs, run_token, ranks, start);
+  code = run_worker(o, static_cast<std::size_t>(field), run_token, jobs, workers_comm);
   MPI_Comm_free(&workers_comm);
   return code;
 }

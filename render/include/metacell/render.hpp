@@ -1,2 +1,183 @@
-// metacell/render.hpp — ZSweep volume rendering of meta-cells (not built yet; see issue 6).
+// metacell/render.hpp — out-of-core volume rendering of meta-cells (paper §4; REFERENCES §3, §4).
+//
+// A transfer function maps the scalar to colour and attenuation (per unit world length); the
+// segment kernel integrates one ray segment through a linear tet exactly; a tile renderer sweeps
+// the meta-cells overlapping one image tile front to back, reading each only when the sweep
+// reaches it. The MPI driver (metacell-render) hands tiles to workers.
 #pragma once
+
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "metacell/format.hpp"
+
+namespace metacell::render {
+
+using Vec3 = std::array<double, 3>;
+
+// Bad render input (transfer function, camera file, image): the message names the file and place.
+class RenderError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// ---- transfer function ----------------------------------------------------------------------
+// Piecewise linear in absolute scalar values; clamped to the end values outside the points.
+struct TransferFunction {
+  std::string name;
+  std::vector<double> color_x;  // increasing
+  std::vector<Vec3> color;      // RGB in 0..1, linear between points (non-RGB spaces are resampled)
+  std::vector<double> opacity_x;  // increasing
+  std::vector<double> opacity;    // attenuation per unit world length
+  Vec3 nan_color{1, 1, 0};
+
+  Vec3 color_at(double s) const;
+  double opacity_at(double s) const;
+  // Sorted control points of colour and opacity: where a segment must be split.
+  std::vector<double> breakpoints() const;
+  // True when the attenuation is zero over all of [lo, hi] (such meta-cells are never read).
+  bool invisible(double lo, double hi) const;
+};
+
+// A ParaView preset file (JSON array of objects; the first is used). Throws RenderError naming
+// the file and the JSON path of the problem.
+TransferFunction load_transfer_function(const std::filesystem::path& file);
+// Built-in maps over [lo, hi]: "grayscale-ramp", "cool-warm-ramp", "constant" (tau 1, white).
+TransferFunction builtin_transfer_function(const std::string& name, double lo, double hi);
+// A file if `spec` names an existing file, else a built-in name.
+TransferFunction resolve_transfer_function(const std::string& spec, double lo, double hi);
+
+// ---- segment kernel ---------------------------------------------------------------------------
+// Emission (premultiplied colour) and opacity of one segment.
+struct Segment {
+  Vec3 color{0, 0, 0};
+  double alpha = 0;
+};
+
+// The exact integral for tau and C linear along a segment of length `length`.
+Segment integrate_linear(double length, double tau_front, double tau_back, const Vec3& c_front,
+                         const Vec3& c_back);
+// The scalar is linear from s_front to s_back; split at every control point crossed.
+Segment integrate_segment(const TransferFunction& tf, double s_front, double s_back, double length);
+
+// 1 - Psi, Psi - zeta and zeta for a = D tau_f, b = D tau_b (REFERENCES §4), all without cancellation.
+struct PsiTerms {
+  double one_minus_psi = 0;
+  double psi_minus_zeta = 0;
+  double zeta = 1;
+};
+PsiTerms psi_terms(double a, double b);
+double erfcx(double x);   // exp(x^2) erfc(x), x >= 0
+double dawson(double x);  // exp(-x^2) * integral_0^x exp(t^2) dt, x >= 0
+
+// Front-to-back accumulation of one pixel (premultiplied colour).
+struct PixelSum {
+  Vec3 rgb{0, 0, 0};
+  double alpha = 0;
+  void add(const Segment& s) {
+    const double t = 1 - alpha;
+    for (int c = 0; c < 3; ++c) rgb[c] += t * s.color[c];
+    alpha += t * s.alpha;
+  }
+};
+
+// ---- camera -------------------------------------------------------------------------------------
+struct Camera {
+  Vec3 position{0, 0, 1};
+  Vec3 focal_point{0, 0, 0};
+  Vec3 view_up{0, 1, 0};
+  double view_angle = 30;  // degrees, vertical
+  bool orthographic = false;
+  double parallel_scale = 1;  // half the view height in world units (orthographic)
+};
+
+// The bench rule: focal = centre, direction (0,-1,0.5), up (0,0,1), distance = half diagonal / sin 15 deg.
+Camera default_camera(const format::Bounds& bounds);
+// VTK's Azimuth (about view up through the focal point), Elevation, then Zoom (divides the view).
+Camera orbit(Camera camera, double azimuth, double elevation, double zoom);
+// {"position":[..], "focal_point":[..], "view_up":[..], "view_angle":30, "orthographic":false, "parallel_scale":1}
+Camera load_camera(const std::filesystem::path& file);
+
+// Rays and projection for one camera and image size. Ray parameter = depth along the view direction.
+class View {
+ public:
+  View(const Camera& camera, int width, int height);
+  int width() const { return width_; }
+  int height() const { return height_; }
+  // Ray through the centre of pixel (x, y), y = 0 the top row: point(t) = origin + t * direction,
+  // t = depth in front of the eye.
+  void ray(int x, int y, Vec3& origin, Vec3& direction) const;
+  // Continuous pixel coordinates (x right, y down) and depth of a world point.
+  Vec3 project(const Vec3& p) const;
+  double depth(const Vec3& p) const;
+
+ private:
+  Camera camera_;
+  int width_, height_;
+  Vec3 forward_{}, right_{}, up_{};
+  double half_height_ = 1, half_width_ = 1;  // at depth 1 (perspective) or in world units (ortho)
+};
+
+// ---- images -------------------------------------------------------------------------------------
+// Linear premultiplied RGBA floats, row-major, row 0 at the top.
+struct Image {
+  int width = 0, height = 0;
+  std::vector<float> rgba;
+};
+
+// Over the background, 8-bit RGB (or RGBA unpremultiplied when `with_alpha`); via a temp file + rename.
+void write_png(const Image& image, const std::filesystem::path& file, const Vec3& background, bool with_alpha = false);
+// PFM: RGB floats over the background (linear).
+void write_pfm(const Image& image, const std::filesystem::path& file, const Vec3& background);
+// RGB(A) in 0..1 from a PNG or PFM (alpha = 1 when absent), for comparisons.
+Image read_image(const std::filesystem::path& file);
+
+struct ImageDifference {
+  Vec3 rmse{0, 0, 0};     // per channel, 0..1 units
+  Vec3 max_abs{0, 0, 0};  // per channel, 0..1 units
+  double rmse_all = 0;
+  double psnr = 0;  // dB over RGB, peak 1; infinity when identical
+};
+// RGB channels; throws RenderError when the sizes differ.
+ImageDifference compare_images(const Image& a, const Image& b);
+
+// ---- rendering ----------------------------------------------------------------------------------
+struct RenderOptions {
+  int tiles_x = 16, tiles_y = 16;
+  double opacity_cutoff = 0.999;  // a pixel stops at this accumulated opacity (1 = never)
+};
+
+struct Tile {
+  int x0 = 0, y0 = 0, x1 = 0, y1 = 0;  // pixel range [x0, x1) x [y0, y1)
+};
+std::vector<Tile> make_tiles(int width, int height, int tiles_x, int tiles_y);
+
+struct TileStats {
+  std::int64_t metacells_overlapping = 0;
+  std::int64_t metacells_invisible = 0;  // skipped without reading: zero opacity over their range
+  std::int64_t metacells_read = 0;
+  std::int64_t bytes_read = 0;
+  std::int64_t fragments = 0;  // ray segments through tets
+  std::int64_t compositing_passes = 0;
+  bool terminated_early = false;
+  double seconds_read = 0, seconds_project = 0, seconds_composite = 0;
+  void add(const TileStats& other);
+};
+
+// Renders one tile into `image` (which must have the view's size). The meta-cells overlapping the
+// tile are swept front to back by nearest depth; see src/zsweep.cpp for the algorithm.
+void render_tile(format::ContainerReader& reader, std::size_t field, const TransferFunction& tf,
+                 const View& view, const Tile& tile, const RenderOptions& options, Image& image,
+                 TileStats& stats);
+// All tiles in one process.
+Image render_tiles(format::ContainerReader& reader, std::size_t field, const TransferFunction& tf,
+                   const View& view, const RenderOptions& options, TileStats& stats);
+// Obviously correct and slow: every pixel's ray against every tet (bounding-box culled).
+Image render_reference(format::ContainerReader& reader, std::size_t field, const TransferFunction& tf,
+                       const View& view);
+
+}  // namespace metacell::render

@@ -1,0 +1,388 @@
+// driver.cpp — the metacell-render command: options, tile self-scheduling over MPI, output files.
+//
+// One rank renders everything. With N >= 2 ranks, rank 0 hosts: it hands out one tile at a time
+// to whichever worker asks (paper §4: self-scheduling) and assembles the image; workers open the
+// container with independent MPI-IO and read only the meta-cells their tiles need. A tile's pixels
+// do not depend on which rank renders it, so the image is the same for every N.
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "metacell/render.hpp"
+
+namespace metacell::render {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+
+constexpr int kExitError = 1, kExitBadInput = 2, kExitOutputExists = 3;
+constexpr int kTagRequest = 1, kTagAssign = 2, kTagWorkerSummary = 3;
+constexpr int kHeader = 12;  // doubles before the pixels in a tile result
+
+struct Options {
+  std::string input, output, field, tf = "grayscale-ramp", size = "512x512", tiles = "16x16", camera_file;
+  std::string background = "0,0,0", float_output, stats_output;
+  double azimuth = 0, elevation = 0, zoom = 1, cutoff = 0.999;
+  int views = 1;
+  bool ortho = false, reference = false, force = false, alpha = false;
+};
+
+std::pair<int, int> parse_pair(const std::string& text, const char* what) {
+  int a = 0, b = 0;
+  char x = 0;
+  std::istringstream in(text);
+  if (!(in >> a >> x >> b) || (x != 'x' && x != 'X') || a <= 0 || b <= 0 || a > 16384 || b > 16384 || !in.eof())
+    throw RenderError(std::string(what) + ": expected WxH with positive integers (at most 16384), got '" + text + "'");
+  return {a, b};
+}
+
+Vec3 parse_background(const std::string& text) {
+  Vec3 c{};
+  char comma1 = 0, comma2 = 0;
+  std::istringstream in(text);
+  if (!(in >> c[0] >> comma1 >> c[1] >> comma2 >> c[2]) || comma1 != ',' || comma2 != ',')
+    throw RenderError("--background: expected R,G,B, got '" + text + "'");
+  const bool bytes = c[0] > 1 || c[1] > 1 || c[2] > 1;  // 0..255 given
+  for (double& v : c) {
+    if (bytes) v /= 255;
+    if (!(v >= 0 && v <= 1)) throw RenderError("--background: components must be in 0..1 or 0..255");
+  }
+  return c;
+}
+
+std::filesystem::path view_name(const std::string& file, int view, int views) {
+  if (views <= 1) return file;
+  const std::filesystem::path p(file);
+  return p.parent_path() / (p.stem().string() + "_" + std::to_string(view) + p.extension().string());
+}
+
+// Everything every rank derives identically from the options and the container.
+struct Job {
+  Options opt;
+  int width = 0, height = 0;
+  RenderOptions render;
+  Vec3 background{};
+  std::size_t field = 0;
+  TransferFunction tf;
+  std::vector<Camera> cameras;
+};
+
+Job prepare_job(const Options& opt, const format::ContainerReader& reader) {
+  Job job;
+  job.opt = opt;
+  std::tie(job.width, job.height) = parse_pair(opt.size, "--size");
+  std::tie(job.render.tiles_x, job.render.tiles_y) = parse_pair(opt.tiles, "--tiles");
+  job.render.opacity_cutoff = opt.cutoff;
+  job.background = parse_background(opt.background);
+  const auto& info = reader.info();
+  if (info.fields.empty()) throw RenderError(opt.input + ": the container has no point field");
+  job.field = opt.field.empty() ? 0 : reader.field_index(opt.field);
+  job.tf = resolve_transfer_function(opt.tf, info.fields[job.field].min, info.fields[job.field].max);
+  Camera base = opt.camera_file.empty() ? default_camera(info.bounds) : load_camera(opt.camera_file);
+  if (opt.ortho) base.orthographic = true;
+  if (opt.views < 1 || opt.views > 360) throw RenderError("--views: expected 1..360");
+  for (int v = 0; v < opt.views; ++v) job.cameras.push_back(orbit(base, opt.azimuth + 60.0 * v, opt.elevation, opt.zoom));
+  for (int v = 0; v < opt.views; ++v)
+    for (const auto& out : {opt.output, opt.float_output})
+      if (!out.empty() && !opt.force && std::filesystem::exists(view_name(out, v, opt.views)))
+        throw std::filesystem::filesystem_error("exists (use --force to replace it)", view_name(out, v, opt.views),
+                                                std::make_error_code(std::errc::file_exists));
+  return job;
+}
+
+struct TileRecord {
+  int view = 0, tile = 0, worker = 0;
+  Tile box;
+  TileStats stats;
+  double seconds = 0;
+};
+
+std::vector<double> pack_stats(int view, int tile, const TileStats& s, double seconds) {
+  return {double(view), double(tile), double(s.metacells_overlapping), double(s.metacells_invisible),
+          double(s.metacells_read), double(s.bytes_read), double(s.fragments), double(s.compositing_passes),
+          s.seconds_read, s.seconds_project, s.seconds_composite, seconds};
+}
+
+TileRecord unpack_stats(const double* h, int worker, const std::vector<Tile>& tiles) {
+  TileRecord r;
+  r.view = int(h[0]);
+  r.tile = int(h[1]);
+  r.worker = worker;
+  r.box = tiles.at(static_cast<std::size_t>(r.tile));
+  r.stats.metacells_overlapping = std::int64_t(h[2]);
+  r.stats.metacells_invisible = std::int64_t(h[3]);
+  r.stats.metacells_read = std::int64_t(h[4]);
+  r.stats.bytes_read = std::int64_t(h[5]);
+  r.stats.fragments = std::int64_t(h[6]);
+  r.stats.compositing_passes = std::int64_t(h[7]);
+  r.stats.seconds_read = h[8];
+  r.stats.seconds_project = h[9];
+  r.stats.seconds_composite = h[10];
+  r.seconds = h[11];
+  return r;
+}
+
+void copy_tile(const Tile& t, const float* src, Image& image) {
+  std::size_t k = 0;
+  for (int y = t.y0; y < t.y1; ++y)
+    for (int x = t.x0; x < t.x1; ++x, k += 4)
+      std::copy(src + k, src + k + 4, &image.rgba[4 * (std::size_t(y) * std::size_t(image.width) + std::size_t(x))]);
+}
+
+std::vector<float> extract_tile(const Tile& t, const Image& image) {
+  std::vector<float> out;
+  for (int y = t.y0; y < t.y1; ++y)
+    for (int x = t.x0; x < t.x1; ++x) {
+      const float* p = &image.rgba[4 * (std::size_t(y) * std::size_t(image.width) + std::size_t(x))];
+      out.insert(out.end(), p, p + 4);
+    }
+  return out;
+}
+
+Image blank(int w, int h) { return {w, h, std::vector<float>(4 * std::size_t(w) * std::size_t(h), 0.0f)}; }
+
+// Host side of one view: hand out tiles, collect results, then release the workers.
+Image host_view(const Job& job, int ranks, std::vector<TileRecord>& records) {
+  const std::vector<Tile> tiles = make_tiles(job.width, job.height, job.render.tiles_x, job.render.tiles_y);
+  Image image = blank(job.width, job.height);
+  int next = 0, released = 0;
+  std::vector<double> message;
+  while (released < ranks - 1) {
+    MPI_Status status;
+    MPI_Probe(MPI_ANY_SOURCE, kTagRequest, MPI_COMM_WORLD, &status);
+    int count = 0;
+    MPI_Get_count(&status, MPI_DOUBLE, &count);
+    message.resize(static_cast<std::size_t>(count));
+    MPI_Recv(message.data(), count, MPI_DOUBLE, status.MPI_SOURCE, kTagRequest, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+    if (count >= kHeader) {
+      TileRecord r = unpack_stats(message.data(), status.MPI_SOURCE, tiles);
+      std::vector<float> pixels(message.begin() + kHeader, message.end());
+      copy_tile(r.box, pixels.data(), image);
+      records.push_back(r);
+    }
+    int assign = next < int(tiles.size()) ? next++ : -1;
+    if (assign < 0) ++released;
+    MPI_Send(&assign, 1, MPI_INT, status.MPI_SOURCE, kTagAssign, MPI_COMM_WORLD);
+  }
+  return image;
+}
+
+// Worker side of one view: ask, render, send back, until told -1.
+void worker_view(const Job& job, int view, format::ContainerReader& reader, double& busy, int& tiles_done) {
+  const std::vector<Tile> tiles = make_tiles(job.width, job.height, job.render.tiles_x, job.render.tiles_y);
+  const View v(job.cameras[static_cast<std::size_t>(view)], job.width, job.height);
+  Image scratch = blank(job.width, job.height);
+  std::vector<double> message;  // empty = "ready"
+  for (;;) {
+    MPI_Send(message.data(), int(message.size()), MPI_DOUBLE, 0, kTagRequest, MPI_COMM_WORLD);
+    int assign = -1;
+    MPI_Recv(&assign, 1, MPI_INT, 0, kTagAssign, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+    if (assign < 0) return;
+    const auto start = Clock::now();
+    TileStats stats;
+    const Tile& tile = tiles[static_cast<std::size_t>(assign)];
+    render_tile(reader, job.field, job.tf, v, tile, job.render, scratch, stats);
+    const double seconds = seconds_since(start);
+    busy += seconds;
+    ++tiles_done;
+    message = pack_stats(view, assign, stats, seconds);
+    for (float f : extract_tile(tile, scratch)) message.push_back(f);
+  }
+}
+
+// Serial: one rank renders every tile (or the reference image).
+Image serial_view(const Job& job, int view, format::ContainerReader& reader, std::vector<TileRecord>& records) {
+  const View v(job.cameras[static_cast<std::size_t>(view)], job.width, job.height);
+  if (job.opt.reference) return render_reference(reader, job.field, job.tf, v);
+  const std::vector<Tile> tiles = make_tiles(job.width, job.height, job.render.tiles_x, job.render.tiles_y);
+  Image image = blank(job.width, job.height);
+  for (std::size_t i = 0; i < tiles.size(); ++i) {
+    const auto start = Clock::now();
+    TileRecord r;
+    r.view = view;
+    r.tile = int(i);
+    r.box = tiles[i];
+    render_tile(reader, job.field, job.tf, v, tiles[i], job.render, image, r.stats);
+    r.seconds = seconds_since(start);
+    records.push_back(r);
+  }
+  return image;
+}
+
+void write_outputs(const Job& job, int view, const Image& image) {
+  const int n = job.opt.views;
+  if (!job.opt.output.empty()) write_png(image, view_name(job.opt.output, view, n), job.background, job.opt.alpha);
+  if (!job.opt.float_output.empty()) write_pfm(image, view_name(job.opt.float_output, view, n), job.background);
+}
+
+void write_stats(const Job& job, const std::vector<TileRecord>& records, const nlohmann::json& workers,
+                 const nlohmann::json& phases, int ranks) {
+  nlohmann::json j;
+  j["input"] = job.opt.input;
+  j["ranks"] = ranks;
+  j["size"] = {job.width, job.height};
+  j["tiles"] = {job.render.tiles_x, job.render.tiles_y};
+  j["views"] = job.opt.views;
+  j["algorithm"] = job.opt.reference ? "reference ray caster" : "meta-cell sweep (tiles)";
+  j["opacity_cutoff"] = job.render.opacity_cutoff;
+  j["phases_seconds"] = phases;
+  TileStats total;
+  nlohmann::json tiles = nlohmann::json::array();
+  for (const auto& r : records) {
+    total.add(r.stats);
+    tiles.push_back({{"view", r.view}, {"tile", r.tile}, {"worker", r.worker},
+                     {"box", {r.box.x0, r.box.y0, r.box.x1, r.box.y1}},
+                     {"metacells_overlapping", r.stats.metacells_overlapping},
+                     {"metacells_invisible", r.stats.metacells_invisible},
+                     {"metacells_read", r.stats.metacells_read}, {"bytes_read", r.stats.bytes_read},
+                     {"fragments", r.stats.fragments}, {"compositing_passes", r.stats.compositing_passes},
+                     {"seconds", r.seconds}, {"seconds_read", r.stats.seconds_read},
+                     {"seconds_project", r.stats.seconds_project}, {"seconds_composite", r.stats.seconds_composite}});
+  }
+  j["totals"] = {{"metacells_read", total.metacells_read}, {"metacells_invisible", total.metacells_invisible},
+                 {"bytes_read", total.bytes_read}, {"fragments", total.fragments},
+                 {"compositing_passes", total.compositing_passes}, {"seconds_read", total.seconds_read},
+                 {"seconds_project", total.seconds_project}, {"seconds_composite", total.seconds_composite}};
+  j["per_tile"] = tiles;
+  j["workers"] = workers;
+  const std::filesystem::path out = job.opt.stats_output, tmp = out.string() + ".partial";
+  {
+    std::ofstream f(tmp);
+    f << j.dump(2) << "\n";
+    if (!f) throw RenderError(out.string() + ": cannot write the statistics");
+  }
+  std::filesystem::rename(tmp, out);
+}
+
+void add_options(CLI::App& app, Options& o) {
+  app.add_option("FILE", o.input, "metacell container (.hdf)")->required();
+  app.add_option("-o,--output", o.output, "output PNG (views > 1: NAME_k.png)");
+  app.add_option("--field", o.field, "point field to render (default: the first)");
+  app.add_option("--tf", o.tf, "ParaView preset .json or a built-in: grayscale-ramp, cool-warm-ramp, constant");
+  app.add_option("--size", o.size, "image size WxH (default 512x512)");
+  app.add_option("--azimuth", o.azimuth, "degrees about the view up");
+  app.add_option("--elevation", o.elevation, "degrees up");
+  app.add_option("--zoom", o.zoom, "magnification (> 1 moves closer)");
+  app.add_option("--camera", o.camera_file, "camera JSON {position, focal_point, view_up, view_angle, orthographic, parallel_scale}");
+  app.add_flag("--ortho", o.ortho, "orthographic projection");
+  app.add_option("--tiles", o.tiles, "tiles WxH (default 16x16)");
+  app.add_option("--views", o.views, "render K views, 60 degrees apart in azimuth");
+  app.add_option("--background", o.background, "R,G,B in 0..1 (or 0..255)");
+  app.add_option("--float", o.float_output, "also write linear RGB floats (PFM)");
+  app.add_option("--stats", o.stats_output, "write statistics JSON");
+  app.add_option("--opacity-cutoff", o.cutoff, "stop a pixel at this opacity (default 0.999; 1 = never)");
+  app.add_flag("--alpha", o.alpha, "write RGBA PNG (unpremultiplied) instead of RGB over the background");
+  app.add_flag("--reference", o.reference, "slow reference ray caster (rank 0 only)");
+  app.add_flag("--force", o.force, "replace existing outputs");
+}
+
+int render_all(const Job& job, int rank, int ranks, std::vector<TileRecord>& records, nlohmann::json& workers,
+               nlohmann::json& phases) {
+  const bool parallel = ranks >= 2 && !job.opt.reference;
+  MPI_Comm worker_comm = MPI_COMM_NULL;
+  if (parallel) MPI_Comm_split(MPI_COMM_WORLD, rank == 0 ? 0 : 1, rank, &worker_comm);
+  auto start = Clock::now();
+  format::OpenOptions open;
+  if (parallel && rank != 0) open = {format::IoMode::independent, worker_comm};
+  std::optional<format::ContainerReader> reader;
+  if (!parallel || rank != 0) reader.emplace(job.opt.input, open);  // the host reads nothing
+  phases["open"] = seconds_since(start);
+  double busy = 0;
+  int tiles_done = 0;
+  double render_seconds = 0, write_seconds = 0;
+  for (int v = 0; v < job.opt.views; ++v) {
+    start = Clock::now();
+    if (!parallel) {
+      if (rank == 0) {
+        const Image image = serial_view(job, v, *reader, records);
+        render_seconds += seconds_since(start);
+        start = Clock::now();
+        write_outputs(job, v, image);
+        write_seconds += seconds_since(start);
+      }
+    } else if (rank == 0) {
+      const Image image = host_view(job, ranks, records);
+      render_seconds += seconds_since(start);
+      start = Clock::now();
+      write_outputs(job, v, image);
+      write_seconds += seconds_since(start);
+    } else {
+      worker_view(job, v, *reader, busy, tiles_done);
+    }
+  }
+  phases["render"] = render_seconds;
+  phases["write"] = write_seconds;
+  if (parallel) {
+    double summary[2] = {busy, double(tiles_done)};
+    if (rank == 0) {
+      for (int w = 1; w < ranks; ++w) {
+        MPI_Recv(summary, 2, MPI_DOUBLE, w, kTagWorkerSummary, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+        workers.push_back({{"rank", w}, {"busy_seconds", summary[0]}, {"tiles", int(summary[1])}});
+      }
+    } else {
+      MPI_Send(summary, 2, MPI_DOUBLE, 0, kTagWorkerSummary, MPI_COMM_WORLD);
+    }
+    reader.reset();
+    MPI_Comm_free(&worker_comm);
+  } else if (rank == 0) {
+    double seconds = 0;
+    for (const auto& r : records) seconds += r.seconds;
+    workers.push_back({{"rank", 0}, {"busy_seconds", seconds}, {"tiles", int(records.size())}});
+  }
+  return 0;
+}
+
+}  // namespace
+
+int run_driver(int argc, char** argv) {
+  int rank = 0, ranks = 1;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &ranks);
+  CLI::App app{"metacell-render: out-of-core volume rendering of a metacell container (MPI)"};
+  Options opt;
+  add_options(app, opt);
+  std::ostringstream quiet;
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return rank == 0 ? app.exit(e) : app.exit(e, quiet, quiet);
+  }
+  if (opt.output.empty() && opt.float_output.empty()) {
+    if (rank == 0) std::cerr << "metacell-render: give an output with -o OUT.png and/or --float OUT.pfm\n";
+    return kExitBadInput;
+  }
+  // Every rank validates identically, so all agree on failing before any message is exchanged.
+  Job job;
+  try {
+    format::register_zstd_filter();
+    const format::ContainerReader probe(opt.input);
+    job = prepare_job(opt, probe);
+  } catch (const std::filesystem::filesystem_error& e) {
+    if (rank == 0) std::cerr << "metacell-render: " << e.path1().string() << ": output exists; use --force to replace it\n";
+    return kExitOutputExists;
+  } catch (const std::exception& e) {
+    if (rank == 0) std::cerr << "metacell-render: " << e.what() << "\n";
+    return kExitBadInput;
+  }
+  try {
+    std::vector<TileRecord> records;
+    nlohmann::json workers = nlohmann::json::array(), phases;
+    const auto start = Clock::now();
+    render_all(job, rank, ranks, records, workers, phases);
+    phases["total"] = seconds_since(start);
+    if (rank == 0 && !opt.stats_output.empty()) write_stats(job, records, workers, phases, ranks);
+  } catch (const std::exception& e) {
+    std::cerr << "metacell-render (rank " << rank << "): " << e.what() << "\n";
+    if (ranks > 1) MPI_Abort(MPI_COMM_WORLD, kExitError);
+    return kExitError;
+  }
+  return 0;
+}
+
+}  // namespace metacell::render

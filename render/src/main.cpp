@@ -1,0 +1,13 @@
+// metacell-render: MPI volume rendering of a metacell container (see driver.cpp).
+#include <mpi.h>
+
+namespace metacell::render {
+int run_driver(int argc, char** argv);
+}
+
+int main(int argc, char** argv) {
+  MPI_Init(&argc, &argv);
+  const int code = metacell::render::run_driver(argc, argv);
+  MPI_Finalize();
+  return code;
+}

@@ -1,0 +1,162 @@
+// ray_integral.cpp — the exact ray integral through a linear tet (REFERENCES §4).
+//
+// Psi = int_0^1 exp(-(a t + (b - a) t^2 / 2)) dt with a = D tau_front, b = D tau_back. The
+// colour needs 1 - Psi and Psi - zeta, which cancel catastrophically if formed from Psi on thin
+// segments, so below kThick both are integrated directly (expm1 integrands, composite 16-point
+// Gauss-Legendre: no cancellation anywhere). Above it zeta <= exp(-kThick / 2) and the closed forms
+// in erfcx / Dawson are well conditioned.
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "metacell/render.hpp"
+
+namespace metacell::render {
+namespace {
+
+constexpr double kThick = 8;  // max(a, b) above which the closed forms are used
+
+// 16-point Gauss-Legendre on [-1, 1]: the 8 positive nodes and their weights.
+constexpr double kNodes[8] = {0.0950125098376374401853193, 0.2816035507792589132304605,
+                              0.4580167776572273863424194, 0.6178762444026437484466718,
+                              0.7554044083550030338951012, 0.8656312023878317438804679,
+                              0.9445750230732325760779884, 0.9894009349916499325961542};
+constexpr double kWeights[8] = {0.1894506104550684962853967, 0.1826034150449235888667637,
+                                0.1691565193950025381893121, 0.1495959888165767320815017,
+                                0.1246289712555338720524763, 0.0951585116824927848099251,
+                                0.0622535239386478928628438, 0.0271524594117540948517806};
+
+PsiTerms thin_or_moderate(double a, double b) {
+  const double d = b - a;
+  const double f1 = 0.5 * (a + b);
+  const auto exponent = [&](double t) { return t * (a + 0.5 * d * t); };
+  // Each piece sees an exponent change of at most 2, where 16 points are exact to rounding.
+  const int pieces = std::max(1, static_cast<int>(std::ceil(std::max(a, b) / 2)));
+  const double h = 1.0 / pieces;
+  double one_minus_psi = 0, psi_minus_zeta = 0;
+  for (int p = 0; p < pieces; ++p) {
+    const double centre = (p + 0.5) * h;
+    for (int i = 0; i < 8; ++i) {
+      for (const double t : {centre - 0.5 * h * kNodes[i], centre + 0.5 * h * kNodes[i]}) {
+        const double f = exponent(t);
+        one_minus_psi += kWeights[i] * -std::expm1(-f);
+        psi_minus_zeta += kWeights[i] * std::expm1(f1 - f);
+      }
+    }
+  }
+  const double zeta = std::exp(-f1);
+  return {0.5 * h * one_minus_psi, 0.5 * h * zeta * psi_minus_zeta, zeta};
+}
+
+double thick_psi(double a, double b, double zeta) {
+  if (a == b) return -std::expm1(-a) / a;
+  if (b > a) {
+    const double d = b - a, scale = 1 / std::sqrt(2 * d);
+    return std::sqrt(std::numbers::pi / (2 * d)) * (erfcx(a * scale) - zeta * erfcx(b * scale));
+  }
+  const double d = a - b, scale = 1 / std::sqrt(2 * d);
+  return std::sqrt(2 / d) * (dawson(a * scale) - zeta * dawson(b * scale));
+}
+
+// Front-to-back "over" of two consecutive pieces of one segment.
+void append(Segment& total, const Segment& piece) {
+  const double t = 1 - total.alpha;
+  for (int c = 0; c < 3; ++c) total.color[c] += t * piece.color[c];
+  total.alpha += t * piece.alpha;
+}
+
+}  // namespace
+
+double erfcx(double x) {
+  if (x < 0) return 2 * std::exp(x * x) - erfcx(-x);
+  // erfc cannot underflow below 8 and exp(x^2) stays accurate to ~1e-14 there.
+  if (x < 8) return std::exp(x * x) * std::erfc(x);
+  // Asymptotic series; its smallest term (~exp(-x^2)) is far below double precision here.
+  const double inv2x2 = 1 / (2 * x * x);
+  double term = 1, sum = 1;
+  for (int k = 1; k < 60; ++k) {
+    term *= -(2 * k - 1) * inv2x2;
+    sum += term;
+    if (std::abs(term) < 1e-18 * std::abs(sum)) break;
+  }
+  return sum / (x * std::sqrt(std::numbers::pi));
+}
+
+double dawson(double x) {
+  if (x < 0) return -dawson(-x);
+  if (x < 7) {
+    // exp(-x^2) * sum x^(2n+1) / (n! (2n+1)): positive terms, no cancellation.
+    const double x2 = x * x;
+    double power = x, sum = x;  // power = x^(2n+1) / n!
+    for (int n = 1; n < 400; ++n) {
+      power *= x2 / n;
+      const double term = power / (2 * n + 1);
+      sum += term;
+      if (term < 1e-18 * sum) break;
+    }
+    return std::exp(-x2) * sum;
+  }
+  const double inv2x2 = 1 / (2 * x * x);
+  double term = 1, sum = 1;
+  for (int k = 1; k < 60; ++k) {
+    const double next = term * (2 * k - 1) * inv2x2;
+    if (next > term) break;  // asymptotic: stop at the smallest term
+    term = next;
+    sum += term;
+    if (term < 1e-18 * sum) break;
+  }
+  return sum / (2 * x);
+}
+
+PsiTerms psi_terms(double a, double b) {
+  a = std::isfinite(a) ? std::max(a, 0.0) : (a > 0 ? 1e300 : 0.0);
+  b = std::isfinite(b) ? std::max(b, 0.0) : (b > 0 ? 1e300 : 0.0);
+  const double m = std::max(a, b);
+  if (m == 0) return {0, 0, 1};
+  if (m <= kThick) return thin_or_moderate(a, b);
+  const double zeta = std::exp(-0.5 * (a + b));
+  const double psi = std::clamp(thick_psi(a, b, zeta), zeta, 1.0);
+  return {1 - psi, psi - zeta, zeta};
+}
+
+Segment integrate_linear(double length, double tau_front, double tau_back, const Vec3& c_front, const Vec3& c_back) {
+  Segment out;
+  if (!(length > 0)) return out;
+  const double a = length * tau_front, b = length * tau_back;
+  const PsiTerms terms = psi_terms(a, b);
+  for (int c = 0; c < 3; ++c) out.color[c] = c_front[c] * terms.one_minus_psi + c_back[c] * terms.psi_minus_zeta;
+  const double optical_depth = 0.5 * (std::max(a, 0.0) + std::max(b, 0.0));
+  out.alpha = std::isfinite(optical_depth) ? -std::expm1(-optical_depth) : 1.0;
+  return out;
+}
+
+Segment integrate_segment(const TransferFunction& tf, double s_front, double s_back, double length) {
+  Segment total;
+  if (!(length > 0) || std::isnan(s_front) || std::isnan(s_back)) return total;
+  const auto piece = [&](double s0, double s1, double piece_length) {
+    append(total, integrate_linear(piece_length, tf.opacity_at(s0), tf.opacity_at(s1), tf.color_at(s0), tf.color_at(s1)));
+  };
+  const double lo = std::min(s_front, s_back), hi = std::max(s_front, s_back);
+  thread_local std::vector<double> cuts;
+  cuts.clear();
+  for (const auto* xs : {&tf.color_x, &tf.opacity_x})
+    for (const double x : *xs)
+      if (x > lo && x < hi) cuts.push_back(x);
+  if (cuts.empty()) {
+    piece(s_front, s_back, length);
+    return total;
+  }
+  std::sort(cuts.begin(), cuts.end());
+  cuts.erase(std::unique(cuts.begin(), cuts.end()), cuts.end());
+  if (s_front > s_back) std::reverse(cuts.begin(), cuts.end());
+  const double per_unit = length / (hi - lo);
+  double s = s_front;
+  for (const double cut : cuts) {
+    piece(s, cut, std::abs(cut - s) * per_unit);
+    s = cut;
+  }
+  piece(s, s_back, std::abs(s_back - s) * per_unit);
+  return total;
+}
+
+}  // namespace metacell::render

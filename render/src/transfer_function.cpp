@@ -1,0 +1,232 @@
+// transfer_function.cpp — ParaView preset JSON -> piecewise-linear colour and attenuation.
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "metacell/render.hpp"
+
+namespace metacell::render {
+namespace {
+
+using nlohmann::json;
+
+[[noreturn]] void fail(const std::filesystem::path& file, const std::string& place, const std::string& what) {
+  throw RenderError(file.string() + ": " + place + ": " + what);
+}
+
+// Linear interpolation in a sorted table, clamped to the end values.
+template <typename T>
+T interpolate(const std::vector<double>& xs, const std::vector<T>& ys, double s) {
+  if (xs.empty()) return T{};
+  if (s <= xs.front()) return ys.front();
+  if (s >= xs.back()) return ys.back();
+  const auto hi = static_cast<std::size_t>(std::upper_bound(xs.begin(), xs.end(), s) - xs.begin());
+  const std::size_t lo = hi - 1;
+  const double w = (s - xs[lo]) / (xs[hi] - xs[lo]);
+  if constexpr (std::is_same_v<T, double>) {
+    return ys[lo] + w * (ys[hi] - ys[lo]);
+  } else {
+    T out{};
+    for (std::size_t c = 0; c < out.size(); ++c) out[c] = ys[lo][c] + w * (ys[hi][c] - ys[lo][c]);
+    return out;
+  }
+}
+
+std::vector<double> numbers(const json& object, const char* key, std::size_t group,
+                            const std::filesystem::path& file, const std::string& path) {
+  const std::string place = path + "/" + key;
+  if (!object.contains(key)) fail(file, place, "missing");
+  const json& array = object.at(key);
+  if (!array.is_array()) fail(file, place, "expected an array of numbers");
+  if (array.empty() || array.size() % group != 0)
+    fail(file, place, "expected a non-empty flat array of groups of " + std::to_string(group) + " numbers, got " +
+                          std::to_string(array.size()) + " numbers");
+  std::vector<double> out;
+  out.reserve(array.size());
+  for (std::size_t i = 0; i < array.size(); ++i) {
+    if (!array[i].is_number()) fail(file, place + "/" + std::to_string(i), "expected a number");
+    const double v = array[i].get<double>();
+    if (!std::isfinite(v)) fail(file, place + "/" + std::to_string(i), "not finite");
+    out.push_back(v);
+  }
+  for (std::size_t i = group; i < out.size(); i += group)
+    if (out[i] < out[i - group])
+      fail(file, place + "/" + std::to_string(i), "control points must be in increasing order of x");
+  return out;
+}
+
+// HSV (h in 0..1) to RGB, as VTK's vtkMath::HSVToRGB.
+Vec3 hsv_to_rgb(const Vec3& hsv) {
+  const double h = hsv[0] - std::floor(hsv[0]), s = hsv[1], v = hsv[2];
+  const double sector = h * 6;
+  const int i = std::min(5, static_cast<int>(sector));
+  const double f = sector - i, p = v * (1 - s), q = v * (1 - s * f), t = v * (1 - s * (1 - f));
+  switch (i) {
+    case 0: return {v, t, p};
+    case 1: return {q, v, p};
+    case 2: return {p, v, t};
+    case 3: return {p, q, v};
+    case 4: return {t, p, v};
+    default: return {v, p, q};
+  }
+}
+
+Vec3 rgb_to_hsv(const Vec3& rgb) {
+  const double mx = std::max({rgb[0], rgb[1], rgb[2]}), mn = std::min({rgb[0], rgb[1], rgb[2]});
+  const double delta = mx - mn;
+  double h = 0;
+  if (delta > 0) {
+    if (mx == rgb[0]) h = (rgb[1] - rgb[2]) / delta;
+    else if (mx == rgb[1]) h = 2 + (rgb[2] - rgb[0]) / delta;
+    else h = 4 + (rgb[0] - rgb[1]) / delta;
+    h /= 6;
+    if (h < 0) h += 1;
+  }
+  return {h, mx > 0 ? delta / mx : 0, mx};
+}
+
+// HSV interpolation is not linear in RGB: resample each interval so the kernel's linear colour
+// is within ~1e-3 of ParaView's curve. Hue goes the short way round, like VTK's HSVWrap.
+void resample_hsv(TransferFunction& tf) {
+  constexpr int kSteps = 32;
+  std::vector<double> xs;
+  std::vector<Vec3> rgb;
+  for (std::size_t i = 0; i + 1 < tf.color_x.size(); ++i) {
+    Vec3 a = rgb_to_hsv(tf.color[i]), b = rgb_to_hsv(tf.color[i + 1]);
+    if (b[0] - a[0] > 0.5) a[0] += 1;
+    else if (a[0] - b[0] > 0.5) b[0] += 1;
+    for (int k = 0; k < kSteps; ++k) {
+      const double w = static_cast<double>(k) / kSteps;
+      xs.push_back(tf.color_x[i] + w * (tf.color_x[i + 1] - tf.color_x[i]));
+      rgb.push_back(hsv_to_rgb({a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1]), a[2] + w * (b[2] - a[2])}));
+    }
+  }
+  xs.push_back(tf.color_x.back());
+  rgb.push_back(tf.color.back());
+  tf.color_x = std::move(xs);
+  tf.color = std::move(rgb);
+}
+
+TransferFunction parse_preset(const json& preset, const std::filesystem::path& file, const std::string& path) {
+  if (!preset.is_object()) fail(file, path, "expected a preset object");
+  TransferFunction tf;
+  if (preset.contains("Name") && preset["Name"].is_string()) tf.name = preset["Name"].get<std::string>();
+  const std::vector<double> rgb = numbers(preset, "RGBPoints", 4, file, path);
+  for (std::size_t i = 0; i < rgb.size(); i += 4) {
+    tf.color_x.push_back(rgb[i]);
+    tf.color.push_back({rgb[i + 1], rgb[i + 2], rgb[i + 3]});
+  }
+  if (preset.contains("Points")) {
+    const std::vector<double> pts = numbers(preset, "Points", 4, file, path);
+    for (std::size_t i = 0; i < pts.size(); i += 4) {
+      const std::string place = path + "/Points/" + std::to_string(i);
+      if (pts[i + 1] < 0) fail(file, place, "opacity must be >= 0");
+      // Midpoint 0.5 / sharpness 0 is linear; ParaView's other curves are not supported yet.
+      if (std::abs(pts[i + 2] - 0.5) > 1e-12 || std::abs(pts[i + 3]) > 1e-12)
+        fail(file, place, "only midpoint 0.5 and sharpness 0 (linear opacity) are supported");
+      tf.opacity_x.push_back(pts[i]);
+      tf.opacity.push_back(pts[i + 1]);
+    }
+  } else {
+    // No opacity points: ParaView's default ramp 0 -> 1 over the colour range.
+    tf.opacity_x = {tf.color_x.front(), tf.color_x.back()};
+    tf.opacity = {0, 1};
+  }
+  if (preset.contains("NanColor")) {
+    const json& nan = preset["NanColor"];
+    if (!nan.is_array() || nan.size() != 3 || !nan[0].is_number() || !nan[1].is_number() || !nan[2].is_number())
+      fail(file, path + "/NanColor", "expected [r, g, b]");
+    tf.nan_color = {nan[0].get<double>(), nan[1].get<double>(), nan[2].get<double>()};
+  }
+  const std::string space = preset.contains("ColorSpace") && preset["ColorSpace"].is_string()
+                                ? preset["ColorSpace"].get<std::string>()
+                                : "RGB";
+  if (space == "HSV") {
+    resample_hsv(tf);
+  } else if (space != "RGB") {
+    fail(file, path + "/ColorSpace", "colour space '" + space + "' is not supported yet (RGB, HSV)");
+  }
+  return tf;
+}
+
+}  // namespace
+
+Vec3 TransferFunction::color_at(double s) const {
+  if (std::isnan(s)) return nan_color;
+  return interpolate(color_x, color, s);
+}
+
+double TransferFunction::opacity_at(double s) const {
+  if (std::isnan(s)) return 0;
+  return interpolate(opacity_x, opacity, s);
+}
+
+std::vector<double> TransferFunction::breakpoints() const {
+  std::vector<double> out = color_x;
+  out.insert(out.end(), opacity_x.begin(), opacity_x.end());
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
+}
+
+bool TransferFunction::invisible(double lo, double hi) const {
+  // Piecewise linear: the maximum over [lo, hi] is at an end or at a control point inside.
+  if (opacity_at(lo) > 0 || opacity_at(hi) > 0) return false;
+  for (std::size_t i = 0; i < opacity_x.size(); ++i)
+    if (opacity_x[i] > lo && opacity_x[i] < hi && opacity[i] > 0) return false;
+  return true;
+}
+
+TransferFunction load_transfer_function(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw RenderError(file.string() + ": cannot open the transfer function file");
+  std::stringstream text;
+  text << in.rdbuf();
+  json doc;
+  try {
+    doc = json::parse(text.str());
+  } catch (const json::parse_error& e) {
+    fail(file, "byte " + std::to_string(e.byte), std::string("not valid JSON: ") + e.what());
+  }
+  if (doc.is_array()) {
+    if (doc.empty()) fail(file, "/", "an empty array holds no preset");
+    return parse_preset(doc[0], file, "/0");
+  }
+  return parse_preset(doc, file, "");
+}
+
+TransferFunction builtin_transfer_function(const std::string& name, double lo, double hi) {
+  if (!(hi > lo)) hi = lo + 1;
+  TransferFunction tf;
+  tf.name = name;
+  if (name == "grayscale-ramp") {
+    tf.color_x = {lo, hi};
+    tf.color = {Vec3{0, 0, 0}, Vec3{1, 1, 1}};
+    tf.opacity_x = {lo, hi};
+    tf.opacity = {0, 1};
+  } else if (name == "cool-warm-ramp") {
+    tf.color_x = {lo, 0.5 * (lo + hi), hi};
+    tf.color = {Vec3{0.230, 0.299, 0.754}, Vec3{0.865, 0.865, 0.865}, Vec3{0.706, 0.016, 0.150}};
+    tf.opacity_x = {lo, hi};
+    tf.opacity = {0, 1};
+  } else if (name == "constant") {
+    tf.color_x = {lo, hi};
+    tf.color = {Vec3{1, 1, 1}, Vec3{1, 1, 1}};
+    tf.opacity_x = {lo, hi};
+    tf.opacity = {1, 1};
+  } else {
+    throw RenderError("unknown transfer function '" + name +
+                      "': give a ParaView preset .json file or one of grayscale-ramp, cool-warm-ramp, constant");
+  }
+  return tf;
+}
+
+TransferFunction resolve_transfer_function(const std::string& spec, double lo, double hi) {
+  std::error_code ec;
+  if (std::filesystem::exists(spec, ec) || spec.ends_with(".json")) return load_transfer_function(spec);
+  return builtin_transfer_function(spec, lo, hi);
+}
+
+}  // namespace metacell::render
