@@ -17,6 +17,12 @@ add_compile_options(-Wall -Wextra)
 if(METACELL_WERROR)
   add_compile_options(-Werror)
 endif()
+# GCC 12's SLP vectorizer drops double->float->double round trips of array elements (seen with
+# 12.2.0 at -O2: a loop `x = double(float(x))` over a std::array<double,3> becomes a no-op). The
+# container's exact bounds and the weld at stored precision rely on those casts.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  add_compile_options(-fno-tree-slp-vectorize)
+endif()
 if(METACELL_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)

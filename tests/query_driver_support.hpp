@@ -89,7 +89,7 @@ inline mq::Surface reference_surface(const fs::path& container, const std::strin
   const std::size_t slot = reader.field_index(field);
   std::vector<mq::SurfacePiece> pieces;
   for (std::int64_t m = 0; m < reader.info().metacells; ++m) pieces.push_back(mq::march(reader.read_metacell(m, {slot}), 0, iso));
-  return mq::weld(pieces);
+  return mq::weld(pieces, reader.info().point_precision);
 }
 
 inline std::vector<fs::path> leftovers(const fs::path& dir) {

@@ -510,3 +510,21 @@ TEST(QueryVtp, AppendedAndAsciiFilesHaveTheExpectedCounts) {
     EXPECT_NE(text.find("NumberOfPolys=\"" + std::to_string(s.triangles.size()) + "\""), std::string::npos);
   }
 }
+
+// Points that the float32 container cannot tell apart are one point; the sliver between them goes.
+TEST(QueryWeld, PointsCoincidentAtStoredPrecisionMerge) {
+  mq::SurfacePiece p;
+  p.keys = {{1, 2}, {1, 3}, {4, 5}, {6, 7}, {8, 9}};
+  const double x = 0.20596852;
+  p.points = {{x, 0.5, 0.25}, {std::nextafter(x, 1.0), 0.5, 0.25}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  p.scalars = {0, 0, 0, 0, 0};
+  p.triangles = {{0, 1, 2}, {0, 2, 3}, {1, 3, 2}, {2, 3, 4}};
+  ASSERT_EQ(static_cast<float>(p.points[0][0]), static_cast<float>(p.points[1][0]));
+  const mq::Surface exact = mq::weld({p});
+  EXPECT_EQ(exact.triangles.size(), 4u);
+  const mq::Surface merged = mq::weld({p}, metacell::format::Precision::float32);
+  // (0,1,2) collapses; (0,2,3) and (1,3,2) become one vertex set with opposite orientations and
+  // cancel; (2,3,4) stays, with its three points.
+  EXPECT_EQ(merged.triangles.size(), 1u);
+  EXPECT_EQ(merged.points.size(), 3u);
+}

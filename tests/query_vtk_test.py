@@ -106,6 +106,42 @@ class QueryVtk(unittest.TestCase):
             self.assertEqual(ours.GetNumberOfCells(), theirs.GetNumberOfCells(), f"iso {iso}")
             self.assertAlmostEqual(area(ours) / area(theirs), 1.0, delta=1e-6, msg=f"iso {iso}")
 
+    def test_ten_isovalues_on_every_pure_tet_input(self):
+        """Issue acceptance: tetraMesh.vtk, the Blunt Fin and B1 (refined once), 10 isovalues spread over
+        the range, the same triangle count as vtkContourFilter and the same area to 1e-6."""
+        cases = [
+            ("tetraMesh", [os.path.join(DATA, "tetraMesh.vtk")], "scalars", []),
+            ("bluntfin", [os.path.join(DATA, "bluntfinxyz.bin"), os.path.join(DATA, "bluntfinq.bin")], "Density", []),
+            ("b1", [os.path.join(DATA, "bluntfinxyz.bin"), os.path.join(DATA, "bluntfinq.bin")], "Density",
+             ["--refine", "1"]),
+        ]
+        for name, inputs, field, extra in cases:
+            container = os.path.join(self.dir, "ten_" + name + ".hdf")
+            run([os.path.join(BIN, "metacell"), "ingest", *inputs, "--field", field, "-o", container, *extra])
+            reader = vtk.vtkHDFReader()
+            reader.SetFileName(container)
+            reader.Update()
+            grid = reader.GetOutput()
+            lo, hi = grid.GetPointData().GetArray(field).GetRange()
+            isos = [lo + (hi - lo) * (k + 0.5) / 10 for k in range(10)]
+            out = os.path.join(self.dir, "ten_" + name + ".ply")
+            run(["mpirun", "--oversubscribe", "-np", "2", os.path.join(BIN, "metacell-query"), container,
+                 "--iso", ",".join(repr(v) for v in isos), "--field", field, "-o", out])
+            for k, iso in enumerate(isos):
+                contour = vtk.vtkContourFilter()
+                contour.SetInputData(grid)
+                contour.SetInputArrayToProcess(0, 0, 0, vtk.vtkDataObject.FIELD_ASSOCIATION_POINTS, field)
+                contour.SetValue(0, iso)
+                contour.Update()
+                theirs = contour.GetOutput()
+                ply = vtk.vtkPLYReader()
+                ply.SetFileName(os.path.join(self.dir, f"ten_{name}_{k}.ply"))
+                ply.Update()
+                ours = ply.GetOutput()
+                self.assertEqual(ours.GetNumberOfCells(), theirs.GetNumberOfCells(), f"{name} iso {iso}")
+                if theirs.GetNumberOfCells():
+                    self.assertAlmostEqual(area(ours) / area(theirs), 1.0, delta=1e-6, msg=f"{name} iso {iso}")
+
     def test_ply_counts_match_the_stats_and_the_surface_is_manifold(self):
         for k in range(len(ISOS)):
             ours = self.read_ply(k)

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <functional>
 #include <numbers>
@@ -75,7 +76,8 @@ TEST(RenderKernel, PsiTermsMatchBruteForceOverGrid) {
     const Expected want = brute_force(a, b);
     const double e1 = relative_error(got.one_minus_psi, want.one_minus_psi);
     const double e2 = relative_error(got.psi_minus_zeta, want.psi_minus_zeta);
-    const double e3 = relative_error(got.zeta, want.zeta);
+    // zeta underflows harmlessly in double where long double still holds it.
+    const double e3 = want.zeta < 1e-300L ? got.zeta : relative_error(got.zeta, want.zeta);
     // I for two unequal colours, alpha = 1 - zeta.
     const LD i_want = 0.3L * want.one_minus_psi + 0.9L * want.psi_minus_zeta;
     const mr::Segment seg = mr::integrate_linear(1.0, a, b, {0.3, 0.3, 0.3}, {0.9, 0.9, 0.9});
@@ -89,6 +91,7 @@ TEST(RenderKernel, PsiTermsMatchBruteForceOverGrid) {
     EXPECT_LT(e5, 1e-12) << "alpha a=" << a << " b=" << b;
   }
   RecordProperty("worst_relative_error", std::to_string(worst));
+  std::printf("worst relative error over %zu (a, b) pairs: %.3g\n", pairs.size(), worst);
 }
 
 TEST(RenderKernel, SpecialFunctionsMatchLongDouble) {
@@ -203,8 +206,8 @@ TEST(RenderTransferFunction, BadJsonNamesFileAndPlace) {
   expect_error(write("odd.json", "[{\"RGBPoints\": [0, 1, 1, 1, 2]}]"), "/0/RGBPoints");
   expect_error(write("missing.json", "[{\"Points\": [0, 1, 0.5, 0]}]"), "/0/RGBPoints");
   expect_error(write("text.json", "[{\"RGBPoints\": [0, 1, 1, \"x\"]}]"), "/0/RGBPoints/3");
-  expect_error(write("sharp.json", "[{\"RGBPoints\": [0,0,0,0, 1,1,1,1], \"Points\": [0, 1, 0.3, 0]}]"), "/0/Points/0");
-  expect_error(write("lab.json", "[{\"ColorSpace\": \"Lab\", \"RGBPoints\": [0,0,0,0, 1,1,1,1]}]"), "/0/ColorSpace");
+  expect_error(write("midpoint.json", "[{\"RGBPoints\": [0,0,0,0, 1,1,1,1], \"Points\": [0, 1, 1.5, 0]}]"), "/0/Points/0+2");
+  expect_error(write("step.json", "[{\"ColorSpace\": \"Step\", \"RGBPoints\": [0,0,0,0, 1,1,1,1]}]"), "/0/ColorSpace");
   expect_error(scratch("does-not-exist.json"), "cannot open");
   EXPECT_THROW(mr::builtin_transfer_function("no-such-map", 0, 1), mr::RenderError);
 }
@@ -251,4 +254,30 @@ TEST(RenderCamera, DefaultFramingFollowsBenchRule) {
   const mr::Vec3 t{turned.position[0] - 1, turned.position[1], turned.position[2] + 1};
   EXPECT_NEAR(std::sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]), distance, 1e-9);
   EXPECT_NEAR(turned.view_angle, 15, 1e-12);
+}
+
+TEST(RenderTransferFunction, DivergingCoolWarmPassesThroughGrey) {
+  // Moreland's cool-warm map: the Msh interpolation of its two ends passes near (0.865, 0.865, 0.865).
+  const auto p = scratch("diverging.json");
+  std::ofstream(p) << R"([{"ColorSpace": "Diverging", "RGBPoints": [0, 0.230, 0.299, 0.754, 1, 0.706, 0.016, 0.150]}])";
+  const auto tf = mr::load_transfer_function(p);
+  const mr::Vec3 mid = tf.color_at(0.5);
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(mid[c], 0.865, 0.01) << c;
+  EXPECT_NEAR(tf.color_at(0.0)[2], 0.754, 1e-12);
+  EXPECT_NEAR(tf.color_at(1.0)[0], 0.706, 1e-12);
+  // Lab between black and white is grey of L* = 50 (sRGB ~0.466) halfway.
+  const auto q = scratch("lab.json");
+  std::ofstream(q) << R"([{"ColorSpace": "Lab", "RGBPoints": [0, 0, 0, 0, 1, 1, 1, 1]}])";
+  EXPECT_NEAR(mr::load_transfer_function(q).color_at(0.5)[1], 0.466, 0.003);
+}
+
+TEST(RenderTransferFunction, OpacityMidpointAndSharpness) {
+  const auto p = scratch("midpoints.json");
+  std::ofstream(p) << R"([{"RGBPoints": [0, 1, 1, 1, 10, 1, 1, 1], "Points": [0, 0, 0.3, 0, 10, 2, 0.5, 0, 20, 0, 0.5, 1, 30, 4, 0.5, 0]}])";
+  const auto tf = mr::load_transfer_function(p);
+  EXPECT_NEAR(tf.opacity_at(3.0), 1.0, 1e-12);   // half of 0..2 at the midpoint 0.3
+  EXPECT_NEAR(tf.opacity_at(1.5), 0.5, 1e-12);   // linear before it
+  EXPECT_NEAR(tf.opacity_at(6.5), 1.5, 1e-12);   // and after it
+  EXPECT_NEAR(tf.opacity_at(24.0), 0.0, 1e-12);  // sharpness 1: a step at the midpoint
+  EXPECT_NEAR(tf.opacity_at(26.0), 4.0, 1e-12);
 }

@@ -47,7 +47,7 @@ void run_demo(const DemoOptions& d) {
   const auto active = reader.stab(field, d.iso);
   std::vector<query::SurfacePiece> pieces;
   for (auto id : active) pieces.push_back(query::march(reader.read_metacell(id, {field}), 0, d.iso));
-  const query::Surface s = query::weld(pieces);
+  const query::Surface s = query::weld(pieces, reader.info().point_precision);
   if (!d.force && fs::exists(surface)) throw std::runtime_error(surface.string() + ": exists already");
   query::write_ply(surface, s);
   const double area = query::surface_area(s);

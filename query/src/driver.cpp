@@ -329,13 +329,14 @@ struct MergeResult {
 
 // Welds and writes; `pieces_per_iso` is consumed iso by iso to bound the memory held at once.
 MergeResult merge_and_write(std::vector<std::vector<SurfacePiece>>& pieces_per_iso, const DriverOptions& o,
-                            const std::vector<std::filesystem::path>& outputs, double read_back_seconds) {
+                            const std::vector<std::filesystem::path>& outputs, double read_back_seconds,
+                            format::Precision precision) {
   MergeResult result;
   result.merge_seconds = read_back_seconds;
   StagedOutputs staged(outputs);
   for (std::size_t k = 0; k < outputs.size(); ++k) {
     const auto t0 = Clock::now();
-    Surface surface = weld(pieces_per_iso[k]);
+    Surface surface = weld(pieces_per_iso[k], precision);
     pieces_per_iso[k].clear();
     pieces_per_iso[k].shrink_to_fit();
     if (o.normals) compute_normals(surface);
@@ -417,7 +418,7 @@ int run_alone(const DriverOptions& o, const std::vector<std::filesystem::path>& 
     });
     for (const Job& job : plan.jobs) worker.run(job);
     const WorkerReport report = worker.report();
-    const MergeResult merged = merge_and_write(pieces, o, outputs, 0.0);
+    const MergeResult merged = merge_and_write(pieces, o, outputs, 0.0, reader.info().point_precision);
     write_stats(o, plan, outputs, 1, {report}, reader.stats(), merged, start);
   });
 }
@@ -579,7 +580,7 @@ int run_host(const DriverOptions& o, const Plan& plan, format::ContainerReader& 
         if (s.iso >= pieces.size()) throw std::runtime_error(r.scratch + ": piece for an unknown isovalue");
         pieces[s.iso].push_back(std::move(s.piece));
       }
-    const MergeResult merged = merge_and_write(pieces, o, outputs, seconds_since(t0));
+    const MergeResult merged = merge_and_write(pieces, o, outputs, seconds_since(t0), reader.info().point_precision);
     write_stats(o, plan, outputs, ranks, reports, reader.stats(), merged, start);
   });
   return broadcast_code(code);

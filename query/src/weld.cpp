@@ -1,5 +1,7 @@
 // Welding surface pieces by point key.
 //
+// Points are first merged by key, then those that coincide at the stored precision (what VTK's point
+// merging does), so no sliver whose corners the file cannot tell apart survives.
 // Point index = rank of the key among the distinct keys of the surviving triangles, so the result depends neither on the
 // order of the pieces nor on how meta-cells were spread over workers. Triangles are then made
 // canonical and duplicates resolved by orientation:
@@ -118,10 +120,34 @@ void drop_unused_points(Surface& s) {
     for (std::int64_t& v : t) v = new_index[static_cast<std::size_t>(v)];
 }
 
+// Points that coincide at the stored coordinates' precision are one point: the smallest key of each
+// group stands for all. Coordinates are bit-identical across meta-cells, so this is deterministic.
+std::vector<std::int64_t> coincident_aliases(const std::vector<KeyedPoint>& points, format::Precision precision) {
+  auto rounded = [&](std::size_t i) {
+    std::array<double, 3> r = points[i].point;
+    if (precision == format::Precision::float32)
+      for (double& x : r) x = static_cast<double>(static_cast<float>(x));
+    return r;
+  };
+  std::vector<std::size_t> order(points.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::vector<std::array<double, 3>> keys(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) keys[i] = rounded(i);
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return keys[a] != keys[b] ? keys[a] < keys[b] : a < b; });
+  std::vector<std::int64_t> alias(points.size());
+  for (std::size_t k = 0; k < order.size();) {
+    std::size_t j = k;
+    while (j < order.size() && keys[order[j]] == keys[order[k]]) alias[order[j++]] = static_cast<std::int64_t>(order[k]);
+    k = j;
+  }
+  return alias;
+}
+
 }  // namespace
 
-Surface weld(const std::vector<SurfacePiece>& pieces) {
+Surface weld(const std::vector<SurfacePiece>& pieces, format::Precision precision) {
   const std::vector<KeyedPoint> points = gather_points(pieces);
+  const std::vector<std::int64_t> alias = coincident_aliases(points, precision);
   Surface surface;
   surface.points.reserve(points.size());
   surface.scalars.reserve(points.size());
@@ -137,7 +163,7 @@ Surface weld(const std::vector<SurfacePiece>& pieces) {
   for (const SurfacePiece& piece : pieces) {
     std::vector<std::int64_t> to_global(piece.keys.size());
     for (std::size_t i = 0; i < piece.keys.size(); ++i)
-      to_global[i] = std::lower_bound(keys.begin(), keys.end(), piece.keys[i]) - keys.begin();
+      to_global[i] = alias[static_cast<std::size_t>(std::lower_bound(keys.begin(), keys.end(), piece.keys[i]) - keys.begin())];
     for (const auto& t : piece.triangles) {
       for (std::int32_t v : t)
         if (v < 0 || static_cast<std::size_t>(v) >= piece.keys.size())

@@ -26,26 +26,44 @@ constexpr double kWeights[8] = {0.1894506104550684962853967, 0.18260341504492358
                                 0.1246289712555338720524763, 0.0951585116824927848099251,
                                 0.0622535239386478928628438, 0.0271524594117540948517806};
 
-PsiTerms thin_or_moderate(double a, double b) {
-  const double d = b - a;
-  const double f1 = 0.5 * (a + b);
-  const auto exponent = [&](double t) { return t * (a + 0.5 * d * t); };
-  // Each piece sees an exponent change of at most 2, where 16 points are exact to rounding.
-  const int pieces = std::max(1, static_cast<int>(std::ceil(std::max(a, b) / 2)));
-  const double h = 1.0 / pieces;
-  double one_minus_psi = 0, psi_minus_zeta = 0;
-  for (int p = 0; p < pieces; ++p) {
-    const double centre = (p + 0.5) * h;
-    for (int i = 0; i < 8; ++i) {
-      for (const double t : {centre - 0.5 * h * kNodes[i], centre + 0.5 * h * kNodes[i]}) {
-        const double f = exponent(t);
-        one_minus_psi += kWeights[i] * -std::expm1(-f);
-        psi_minus_zeta += kWeights[i] * std::expm1(f1 - f);
-      }
+// Gauss-Legendre nodes/weights on [-1, 1] (positive half) for 4 and 8 points.
+constexpr double kNodes4[2] = {0.3399810435848562648026658, 0.8611363115940525752239465};
+constexpr double kWeights4[2] = {0.6521451548625461426269361, 0.3478548451374538573730639};
+constexpr double kNodes8[4] = {0.1834346424956498049394761, 0.5255324099163289858177390,
+                               0.7966664774136267395915539, 0.9602898564975362316835609};
+constexpr double kWeights8[4] = {0.36268378337836199, 0.31370664587788738, 0.22238103445337445,
+                                 0.10122853629037618};
+
+// Adds the rule's estimate over [lo, lo + h] of both integrands; N = half the point count.
+template <int N>
+void gauss(const double (&nodes)[N], const double (&weights)[N], double lo, double h, double a, double d, double f1,
+           double& one_minus_psi, double& psi_minus_zeta) {
+  const double centre = lo + 0.5 * h;
+  for (int i = 0; i < N; ++i)
+    for (const double t : {centre - 0.5 * h * nodes[i], centre + 0.5 * h * nodes[i]}) {
+      const double f = t * (a + 0.5 * d * t);
+      one_minus_psi += 0.5 * h * weights[i] * -std::expm1(-f);
+      psi_minus_zeta += 0.5 * h * weights[i] * std::expm1(f1 - f);
     }
+}
+
+PsiTerms thin_or_moderate(double a, double b) {
+  const double d = b - a, f1 = 0.5 * (a + b), m = std::max(a, b);
+  double one_minus_psi = 0, psi_minus_zeta = 0;
+  // The integrands are entire with derivatives ~ m^k: the error of an n-point rule scales with
+  // m^(2n), so thin segments need few points (4 points: < 1e-11 relative for m <= 0.05,
+  // 8 points: < 1e-17 for m <= 2); thicker ones use 16 points per piece of exponent change <= 2.
+  if (m <= 0.05) {
+    gauss(kNodes4, kWeights4, 0, 1, a, d, f1, one_minus_psi, psi_minus_zeta);
+  } else if (m <= 2) {
+    gauss(kNodes8, kWeights8, 0, 1, a, d, f1, one_minus_psi, psi_minus_zeta);
+  } else {
+    const int pieces = static_cast<int>(std::ceil(m / 2));
+    const double h = 1.0 / pieces;
+    for (int p = 0; p < pieces; ++p) gauss(kNodes, kWeights, p * h, h, a, d, f1, one_minus_psi, psi_minus_zeta);
   }
   const double zeta = std::exp(-f1);
-  return {0.5 * h * one_minus_psi, 0.5 * h * zeta * psi_minus_zeta, zeta};
+  return {one_minus_psi, zeta * psi_minus_zeta, zeta};
 }
 
 double thick_psi(double a, double b, double zeta) {

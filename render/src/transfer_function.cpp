@@ -2,9 +2,11 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "color_spaces.hpp"
 #include "metacell/render.hpp"
 
 namespace metacell::render {
@@ -57,56 +59,43 @@ std::vector<double> numbers(const json& object, const char* key, std::size_t gro
   return out;
 }
 
-// HSV (h in 0..1) to RGB, as VTK's vtkMath::HSVToRGB.
-Vec3 hsv_to_rgb(const Vec3& hsv) {
-  const double h = hsv[0] - std::floor(hsv[0]), s = hsv[1], v = hsv[2];
-  const double sector = h * 6;
-  const int i = std::min(5, static_cast<int>(sector));
-  const double f = sector - i, p = v * (1 - s), q = v * (1 - s * f), t = v * (1 - s * (1 - f));
-  switch (i) {
-    case 0: return {v, t, p};
-    case 1: return {q, v, p};
-    case 2: return {p, v, t};
-    case 3: return {p, q, v};
-    case 4: return {t, p, v};
-    default: return {v, p, q};
-  }
+// ParaView's opacity curve between two points (vtkPiecewiseFunction): w in [0, 1] along the
+// interval, midpoint and sharpness of the left point.
+double opacity_curve(double v1, double v2, double midpoint, double sharpness, double w) {
+  w = w < midpoint ? 0.5 * w / midpoint : 0.5 + 0.5 * (w - midpoint) / (1 - midpoint);
+  if (sharpness > 0.99) return w < 0.5 ? v1 : v2;
+  if (sharpness < 0.01) return (1 - w) * v1 + w * v2;
+  if (w < 0.5) w = 0.5 * std::pow(w * 2, 1 + 10 * sharpness);
+  else if (w > 0.5) w = 1 - 0.5 * std::pow((1 - w) * 2, 1 + 10 * sharpness);
+  const double w2 = w * w, w3 = w2 * w;
+  const double h1 = 2 * w3 - 3 * w2 + 1, h2 = -2 * w3 + 3 * w2, h3 = w3 - 2 * w2 + w, h4 = w3 - w2;
+  const double tangent = (1 - sharpness) * (v2 - v1);
+  return std::max(0.0, h1 * v1 + h2 * v2 + h3 * tangent + h4 * tangent);
 }
 
-Vec3 rgb_to_hsv(const Vec3& rgb) {
-  const double mx = std::max({rgb[0], rgb[1], rgb[2]}), mn = std::min({rgb[0], rgb[1], rgb[2]});
-  const double delta = mx - mn;
-  double h = 0;
-  if (delta > 0) {
-    if (mx == rgb[0]) h = (rgb[1] - rgb[2]) / delta;
-    else if (mx == rgb[1]) h = 2 + (rgb[2] - rgb[0]) / delta;
-    else h = 4 + (rgb[0] - rgb[1]) / delta;
-    h /= 6;
-    if (h < 0) h += 1;
-  }
-  return {h, mx > 0 ? delta / mx : 0, mx};
-}
-
-// HSV interpolation is not linear in RGB: resample each interval so the kernel's linear colour
-// is within ~1e-3 of ParaView's curve. Hue goes the short way round, like VTK's HSVWrap.
-void resample_hsv(TransferFunction& tf) {
-  constexpr int kSteps = 32;
-  std::vector<double> xs;
-  std::vector<Vec3> rgb;
-  for (std::size_t i = 0; i + 1 < tf.color_x.size(); ++i) {
-    Vec3 a = rgb_to_hsv(tf.color[i]), b = rgb_to_hsv(tf.color[i + 1]);
-    if (b[0] - a[0] > 0.5) a[0] += 1;
-    else if (a[0] - b[0] > 0.5) b[0] += 1;
-    for (int k = 0; k < kSteps; ++k) {
+// Opacity points with midpoints and sharpness, as piecewise-linear points for the kernel:
+// sharpness 0 is linear either side of the midpoint (exact: one extra point); other curves are
+// resampled into 64 linear pieces.
+void add_opacity_points(const std::vector<double>& pts, TransferFunction& tf) {
+  constexpr int kSteps = 64;
+  for (std::size_t i = 0; i < pts.size(); i += 4) {
+    tf.opacity_x.push_back(pts[i]);
+    tf.opacity.push_back(pts[i + 1]);
+    if (i + 4 >= pts.size() || pts[i + 4] <= pts[i]) continue;
+    const double x0 = pts[i], x1 = pts[i + 4], v1 = pts[i + 1], v2 = pts[i + 5], mid = pts[i + 2], sharp = pts[i + 3];
+    if (sharp < 0.01) {
+      if (std::abs(mid - 0.5) > 1e-12) {
+        tf.opacity_x.push_back(x0 + mid * (x1 - x0));
+        tf.opacity.push_back(0.5 * (v1 + v2));
+      }
+      continue;
+    }
+    for (int k = 1; k < kSteps; ++k) {
       const double w = static_cast<double>(k) / kSteps;
-      xs.push_back(tf.color_x[i] + w * (tf.color_x[i + 1] - tf.color_x[i]));
-      rgb.push_back(hsv_to_rgb({a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1]), a[2] + w * (b[2] - a[2])}));
+      tf.opacity_x.push_back(x0 + w * (x1 - x0));
+      tf.opacity.push_back(opacity_curve(v1, v2, mid, sharp, w));
     }
   }
-  xs.push_back(tf.color_x.back());
-  rgb.push_back(tf.color.back());
-  tf.color_x = std::move(xs);
-  tf.color = std::move(rgb);
 }
 
 TransferFunction parse_preset(const json& preset, const std::filesystem::path& file, const std::string& path) {
@@ -123,12 +112,10 @@ TransferFunction parse_preset(const json& preset, const std::filesystem::path& f
     for (std::size_t i = 0; i < pts.size(); i += 4) {
       const std::string place = path + "/Points/" + std::to_string(i);
       if (pts[i + 1] < 0) fail(file, place, "opacity must be >= 0");
-      // Midpoint 0.5 / sharpness 0 is linear; ParaView's other curves are not supported yet.
-      if (std::abs(pts[i + 2] - 0.5) > 1e-12 || std::abs(pts[i + 3]) > 1e-12)
-        fail(file, place, "only midpoint 0.5 and sharpness 0 (linear opacity) are supported");
-      tf.opacity_x.push_back(pts[i]);
-      tf.opacity.push_back(pts[i + 1]);
+      if (!(pts[i + 2] > 0 && pts[i + 2] < 1)) fail(file, place + "+2", "midpoint must be in (0, 1)");
+      if (!(pts[i + 3] >= 0 && pts[i + 3] <= 1)) fail(file, place + "+3", "sharpness must be in [0, 1]");
     }
+    add_opacity_points(pts, tf);
   } else {
     // No opacity points: ParaView's default ramp 0 -> 1 over the colour range.
     tf.opacity_x = {tf.color_x.front(), tf.color_x.back()};
@@ -143,11 +130,15 @@ TransferFunction parse_preset(const json& preset, const std::filesystem::path& f
   const std::string space = preset.contains("ColorSpace") && preset["ColorSpace"].is_string()
                                 ? preset["ColorSpace"].get<std::string>()
                                 : "RGB";
-  if (space == "HSV") {
-    resample_hsv(tf);
-  } else if (space != "RGB") {
-    fail(file, path + "/ColorSpace", "colour space '" + space + "' is not supported yet (RGB, HSV)");
-  }
+  const std::map<std::string, detail::ColorSpace> spaces{{"RGB", detail::ColorSpace::rgb},
+                                                         {"HSV", detail::ColorSpace::hsv},
+                                                         {"Lab", detail::ColorSpace::lab},
+                                                         {"Diverging", detail::ColorSpace::diverging}};
+  const auto found = spaces.find(space);
+  if (found == spaces.end())
+    fail(file, path + "/ColorSpace", "colour space '" + space + "' is not supported (RGB, HSV, Lab, Diverging)");
+  // Non-RGB spaces are curves in RGB: 32 linear pieces per interval keep them within ~1e-3.
+  detail::resample_colors(found->second, tf.color_x, tf.color, 32);
   return tf;
 }
 

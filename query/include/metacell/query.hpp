@@ -43,7 +43,9 @@ SurfacePiece march(const format::MetaCell& metacell, std::size_t field_slot, dou
 
 // Welds pieces by point key: no duplicate points, no duplicate or zero-area triangles. The result
 // does not depend on the order of the pieces.
-Surface weld(const std::vector<SurfacePiece>& pieces);
+// `precision` is that of the container's coordinates: points that coincide once rounded to it are
+// merged too (the smallest key stands for the group) and triangles that collapse are dropped.
+Surface weld(const std::vector<SurfacePiece>& pieces, format::Precision precision = format::Precision::float64);
 
 // Binary little-endian PLY: x y z double, scalar float, nx ny nz float when surface.normals is
 // filled; faces as "list uchar int". Written to a temporary name and renamed: never partial.

@@ -1,0 +1,201 @@
+// The tile renderer against the reference ray caster on a small synthetic container.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "metacell/preprocess.hpp"
+#include "metacell/render.hpp"
+
+namespace mr = metacell::render;
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path container(const std::string& name, std::int64_t metacell_cells) {
+  const fs::path dir = fs::path(METACELL_BINARY_DIR) / "render_image_test";
+  fs::create_directories(dir);
+  const fs::path out = dir / name;
+  metacell::ConvertOptions options;
+  options.fields = {"Radius"};
+  metacell::ConversionReport report;
+  const metacell::TetMesh mesh = metacell::convert({"synthetic:12"}, options, report);
+  metacell::preprocess::Options pre;
+  pre.metacell_cells = metacell_cells;
+  metacell::format::WriteOptions write;
+  write.overwrite = true;
+  metacell::preprocess::write_container(mesh, out, pre, write, {});
+  return out;
+}
+
+// Radius over [-1,1]^3 is 0..sqrt(3): several opacity pieces, colour varying.
+mr::TransferFunction test_tf() {
+  mr::TransferFunction tf;
+  tf.color_x = {0, 0.8, 1.7};
+  tf.color = {mr::Vec3{0.1, 0.2, 0.9}, mr::Vec3{0.9, 0.9, 0.9}, mr::Vec3{0.9, 0.1, 0.1}};
+  tf.opacity_x = {0, 0.6, 0.9, 1.3, 1.7};
+  tf.opacity = {0.2, 2.5, 0.1, 1.5, 0.4};
+  return tf;
+}
+
+struct RenderImage : ::testing::Test {
+  static void SetUpTestSuite() {
+    metacell::format::register_zstd_filter();
+    path_ = container("synthetic12.hdf", 300);
+  }
+  static fs::path path_;
+  metacell::format::ContainerReader reader{path_};
+  mr::View default_view(int w = 64, int h = 64) const {
+    return mr::View(mr::default_camera(reader.info().bounds), w, h);
+  }
+};
+fs::path RenderImage::path_;
+
+void expect_close(const mr::Image& a, const mr::Image& b, const char* what) {
+  const mr::ImageDifference d = mr::compare_images(a, b);
+  std::printf("%s: rmse %.3g %.3g %.3g /255, max %.3g %.3g %.3g /255\n", what, d.rmse[0] * 255, d.rmse[1] * 255,
+              d.rmse[2] * 255, d.max_abs[0] * 255, d.max_abs[1] * 255, d.max_abs[2] * 255);
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_LE(d.rmse[c], 0.5 / 255) << what << " channel " << c;
+    EXPECT_LE(d.max_abs[c], 4.0 / 255) << what << " channel " << c;
+  }
+}
+
+void expect_finite(const mr::Image& image) {
+  for (float v : image.rgba) ASSERT_TRUE(std::isfinite(v));
+}
+
+double mean_alpha(const mr::Image& image) {
+  double sum = 0;
+  for (std::size_t i = 3; i < image.rgba.size(); i += 4) sum += image.rgba[i];
+  return sum / static_cast<double>(image.rgba.size() / 4);
+}
+
+}  // namespace
+
+TEST_F(RenderImage, ContainerHasSeveralMetaCells) { EXPECT_GE(reader.info().metacells, 10); }
+
+TEST_F(RenderImage, TilesMatchReference) {
+  const auto tf = test_tf();
+  const mr::View view = default_view();
+  const mr::Image ref = mr::render_reference(reader, 0, tf, view);
+  // The image is not trivial: the cube covers part of it, and is semi-transparent.
+  const double coverage = mean_alpha(ref);
+  EXPECT_GT(coverage, 0.1);
+  EXPECT_LT(coverage, 0.9);
+  EXPECT_EQ(ref.rgba[3], 0.0f);  // the corner pixel misses the cube
+  mr::RenderOptions exact;
+  exact.tiles_x = exact.tiles_y = 4;
+  exact.opacity_cutoff = 1.0;
+  mr::TileStats stats;
+  const mr::Image tiles = mr::render_tiles(reader, 0, tf, view, exact, stats);
+  expect_close(tiles, ref, "tiles vs reference (no early termination)");
+  EXPECT_GT(stats.fragments, 64 * 64);
+  EXPECT_GT(stats.compositing_passes, 16);
+  mr::RenderOptions fast;
+  fast.tiles_x = fast.tiles_y = 4;
+  mr::TileStats fast_stats;
+  expect_close(mr::render_tiles(reader, 0, tf, view, fast, fast_stats), ref, "tiles vs reference (cutoff 0.999)");
+}
+
+TEST_F(RenderImage, SameImageForEveryTiling) {
+  const auto tf = test_tf();
+  const mr::View view = default_view(48, 40);
+  std::vector<mr::Image> images;
+  std::vector<std::int64_t> reads;
+  for (auto [tx, ty] : {std::pair{1, 1}, std::pair{3, 2}, std::pair{8, 8}}) {
+    mr::RenderOptions o;
+    o.tiles_x = tx;
+    o.tiles_y = ty;
+    mr::TileStats stats;
+    images.push_back(mr::render_tiles(reader, 0, tf, view, o, stats));
+    reads.push_back(stats.metacells_read);
+  }
+  EXPECT_EQ(images[0].rgba, images[1].rgba);
+  EXPECT_EQ(images[0].rgba, images[2].rgba);
+  EXPECT_EQ(reads[0], reader.info().metacells);  // one tile sees every meta-cell once
+  EXPECT_GT(reads[2], reads[0]);                 // small tiles re-read neighbours
+}
+
+TEST_F(RenderImage, InvisibleRangeIsNeverRead) {
+  // Attenuation only for Radius in (0.8, 1.2): small meta-cells near the centre and the corners
+  // lie entirely outside and are skipped unread.
+  metacell::format::ContainerReader small(container("synthetic12_small.hdf", 60));
+  mr::TransferFunction tf = test_tf();
+  tf.opacity_x = {0.8, 1.0, 1.2};
+  tf.opacity = {0, 2.5, 0};
+  const mr::View view = default_view();
+  mr::RenderOptions o;
+  o.tiles_x = o.tiles_y = 1;
+  mr::TileStats stats;
+  const mr::Image image = mr::render_tiles(small, 0, tf, view, o, stats);
+  EXPECT_GT(stats.metacells_invisible, 0);
+  EXPECT_EQ(stats.metacells_read + stats.metacells_invisible, small.info().metacells);
+  mr::TileStats visible_stats;
+  mr::render_tiles(small, 0, test_tf(), view, o, visible_stats);
+  EXPECT_LT(stats.metacells_read, visible_stats.metacells_read);
+  EXPECT_LT(stats.bytes_read, visible_stats.bytes_read);
+  std::printf("meta-cells read: %lld of %lld (invisible %lld)\n", static_cast<long long>(stats.metacells_read),
+              static_cast<long long>(small.info().metacells), static_cast<long long>(stats.metacells_invisible));
+  expect_close(image, mr::render_reference(small, 0, tf, view), "invisible range vs reference");
+  EXPECT_GT(mean_alpha(image), 0.1);
+}
+
+TEST_F(RenderImage, OpaqueTilesTerminateEarly) {
+  mr::TransferFunction tf = test_tf();
+  for (double& t : tf.opacity) t = 200;  // opaque within a tet or two
+  mr::RenderOptions o;
+  o.tiles_x = o.tiles_y = 1;
+  mr::Camera camera = mr::orbit(mr::default_camera(reader.info().bounds), 0, 0, 3);  // cube fills the view
+  const mr::View close(camera, 32, 32);
+  mr::TileStats stats;
+  const mr::Image image = mr::render_tiles(reader, 0, tf, close, o, stats);
+  EXPECT_TRUE(stats.terminated_early);
+  EXPECT_LT(stats.metacells_read, reader.info().metacells);
+  expect_close(image, mr::render_reference(reader, 0, tf, close), "opaque vs reference");
+}
+
+TEST_F(RenderImage, CameraInsideTheMeshAndOrthographic) {
+  const auto tf = test_tf();
+  mr::Camera inside;
+  inside.position = {0.1, -0.2, 0.05};
+  inside.focal_point = {1, 0.3, 0.2};
+  inside.view_up = {0, 0, 1};
+  inside.view_angle = 60;
+  const mr::View view(inside, 40, 40);
+  mr::RenderOptions o;
+  o.tiles_x = o.tiles_y = 3;
+  mr::TileStats stats;
+  const mr::Image image = mr::render_tiles(reader, 0, tf, view, o, stats);
+  expect_finite(image);
+  EXPECT_GT(mean_alpha(image), 0.5);  // every ray starts inside the cube
+  expect_close(image, mr::render_reference(reader, 0, tf, view), "inside vs reference");
+
+  mr::Camera ortho = mr::default_camera(reader.info().bounds);
+  ortho.orthographic = true;
+  const mr::View oview(ortho, 48, 48);
+  mr::TileStats ostats;
+  const mr::Image oimage = mr::render_tiles(reader, 0, tf, oview, o, ostats);
+  expect_finite(oimage);
+  EXPECT_GT(mean_alpha(oimage), 0.1);
+  expect_close(oimage, mr::render_reference(reader, 0, tf, oview), "orthographic vs reference");
+}
+
+TEST_F(RenderImage, PngAndPfmRoundTrip) {
+  const auto tf = test_tf();
+  mr::RenderOptions o;
+  mr::TileStats stats;
+  const mr::Image image = mr::render_tiles(reader, 0, tf, default_view(32, 24), o, stats);
+  const fs::path dir = fs::path(METACELL_BINARY_DIR) / "render_image_test";
+  mr::write_png(image, dir / "a.png", {0, 0, 0});
+  mr::write_pfm(image, dir / "a.pfm", {0, 0, 0});
+  const mr::Image png = mr::read_image(dir / "a.png"), pfm = mr::read_image(dir / "a.pfm");
+  ASSERT_EQ(png.width, 32);
+  ASSERT_EQ(png.height, 24);
+  const mr::ImageDifference d = mr::compare_images(png, pfm);
+  for (int c = 0; c < 3; ++c) EXPECT_LE(d.max_abs[c], 0.5 / 255 + 1e-6);  // 8-bit rounding only
+  EXPECT_DOUBLE_EQ(mr::compare_images(mr::read_image(dir / "a.pfm"), pfm).rmse_all, 0.0);
+  // PFM keeps the float values: equal to the image over black to float precision.
+  for (int c = 0; c < 3; ++c) EXPECT_LE(mr::compare_images(pfm, image).max_abs[c], 1e-6);
+  EXPECT_THROW(mr::compare_images(png, mr::Image{2, 2, std::vector<float>(16, 0.0f)}), mr::RenderError);
+}
