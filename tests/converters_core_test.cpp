@@ -287,6 +287,32 @@ TEST(Refine, KeepsVolumeLinearFieldsAndConformity) {
   }
 }
 
+// Distinct edges of a tet mesh: refinement adds one point on each.
+std::size_t edge_count(const TetMesh& mesh) {
+  std::set<std::pair<std::int64_t, std::int64_t>> edges;
+  for (const auto& t : mesh.tets)
+    for (int u = 0; u < 4; ++u)
+      for (int v = u + 1; v < 4; ++v) edges.insert(std::minmax(t[static_cast<std::size_t>(u)], t[static_cast<std::size_t>(v)]));
+  return edges.size();
+}
+
+TEST(Convert, ReportCountsTheFinalMeshAfterRefinement) {
+  ConversionReport coarse_report;
+  const TetMesh coarse = metacell::convert({"synthetic:5"}, {}, coarse_report);
+  EXPECT_EQ(coarse_report.tets_final, coarse_report.tets_out);  // no degenerates, no refinement
+  EXPECT_EQ(coarse_report.tets_final, 5 * 4 * 4 * 4);
+  EXPECT_EQ(coarse_report.points_final, 5 * 5 * 5);
+  ConvertOptions options;
+  options.refine = 1;
+  ConversionReport report;
+  const TetMesh fine = metacell::convert({"synthetic:5"}, options, report);
+  EXPECT_EQ(report.tets_out, 5 * 4 * 4 * 4);  // the split, before refinement
+  EXPECT_EQ(report.tets_final, 8 * 5 * 4 * 4 * 4);
+  EXPECT_EQ(report.points_final, static_cast<std::int64_t>(coarse.points.size() + edge_count(coarse)));
+  EXPECT_EQ(report.tets_final, static_cast<std::int64_t>(fine.tets.size()));
+  EXPECT_EQ(report.points_final, static_cast<std::int64_t>(fine.points.size()));
+}
+
 TEST(Convert, RefineOptionAndSynthetic) {
   ConvertOptions options;
   options.refine = 1;

@@ -363,16 +363,140 @@ TEST(VtkXml, CanVtuConvertsConformingWithTheCellsVolume) {
   EXPECT_GT(metacell::check_conformity(tets), 0);
   const double expected = cells_volume(cells);
   EXPECT_GT(expected, 0);
-  // The tetrahedralization of the cells as read carries their volume exactly (signed: some of
-  // can.vtu's crushed hexahedra are not convex, so a few of their tets are negative).
+  // 39 of can.vtu's crushed hexahedra are not convex (the vertex cone inverts a tet: counted
+  // independently when this test was written). Those star-shaped about their centroid or some
+  // kernel point are coned from it (12 tets instead of 6); the others have a folded boundary
+  // triangulation (empty kernel) and keep a signed split. Either way no tet is re-oriented
+  // into an overlap, so the signed total is the cells' volume.
   ConversionReport split_report;
   const metacell::TetMesh split = metacell::tetrahedralize(cells, split_report);
-  EXPECT_EQ(split.tets.size(), 6u * 4800u);
+  EXPECT_EQ(split_report.nonconvex_cells, 39);
+  EXPECT_GT(split_report.nonconvex_cells, split_report.nonstarshaped_cells);
+  const std::size_t steiner_points = split.points.size() - 6724u;
+  EXPECT_GE(steiner_points, static_cast<std::size_t>(split_report.nonconvex_cells - split_report.nonstarshaped_cells));
+  EXPECT_EQ(split.tets.size(), 6u * 4800u + 6u * steiner_points);
   EXPECT_NEAR(tets_volume(split), expected, 1e-12 * std::abs(expected));
-  // convert() re-orients those negative tets (report.inverted_tets); without them the totals agree.
-  if (report.inverted_tets == 0) {
-    EXPECT_NEAR(tets_volume(tets), expected, 1e-12 * std::abs(expected));
+  EXPECT_EQ(report.nonconvex_cells, split_report.nonconvex_cells);
+  EXPECT_EQ(report.tets_final, static_cast<std::int64_t>(tets.tets.size()));
+  // convert() re-orients the inverted tets of the tangled cells: all positive, and the volume grows by
+  // exactly twice what those tets took away.
+  std::int64_t negative = 0;
+  double negative_volume = 0;
+  for (const auto& t : split.tets) {
+    const double v = metacell::signed_volume6(split.points[static_cast<std::size_t>(t[0])], split.points[static_cast<std::size_t>(t[1])],
+                                              split.points[static_cast<std::size_t>(t[2])], split.points[static_cast<std::size_t>(t[3])]) / 6.0;
+    if (v < 0) { ++negative; negative_volume += v; }
   }
+  EXPECT_GT(split_report.nonstarshaped_cells, 0);
+  EXPECT_EQ(report.inverted_tets, negative);
+  for (const auto& t : tets.tets)
+    EXPECT_GE(metacell::signed_volume6(tets.points[static_cast<std::size_t>(t[0])], tets.points[static_cast<std::size_t>(t[1])],
+                                       tets.points[static_cast<std::size_t>(t[2])], tets.points[static_cast<std::size_t>(t[3])]), 0.0);
+  EXPECT_NEAR(tets_volume(tets), expected - 2 * negative_volume, 1e-12 * std::abs(expected));
+  EXPECT_EQ(tets.fields.size(), 1u);
+}
+
+// --- non-convex cells: one cell each, made non-convex so that the cone from its smallest-id
+// vertex inverts a tet, but star-shaped about its vertex centroid. ---
+
+struct OneCell {
+  std::uint8_t type;
+  std::vector<Point> points;
+  std::size_t boundary_triangles;
+};
+
+// The unit cube with its top face turned 60 degrees about the vertical axis through (0.5, 0.5).
+std::vector<Point> twisted_cube(double degrees) {
+  std::vector<Point> p = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}, {0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}};
+  const double a = degrees * std::acos(-1.0) / 180;
+  for (std::size_t v = 4; v < 8; ++v) {
+    const double x = p[v][0] - 0.5, y = p[v][1] - 0.5;
+    p[v] = {0.5 + x * std::cos(a) - y * std::sin(a), 0.5 + x * std::sin(a) + y * std::cos(a), 1};
+  }
+  return p;
+}
+
+std::vector<OneCell> nonconvex_cells() {
+  return {{12, twisted_cube(60), 12},
+          {13, {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0.4, 0.4, 0.6}, {1, 0, 1}, {0, 1, 1}}, 8},
+          {14, {{0, 0, 0}, {0.5, 0.4, 0.4}, {1, 1, 0}, {0, 1, 0}, {0.6, 0, 1.4}}, 6}};
+}
+
+CellMesh mesh_of(const std::vector<Point>& points, const std::vector<std::uint8_t>& types,
+                 const std::vector<std::vector<std::int64_t>>& cells) {
+  CellMesh mesh;
+  mesh.points = points;
+  mesh.offsets = {0};
+  for (std::size_t c = 0; c < cells.size(); ++c) {
+    mesh.types.push_back(types[c]);
+    mesh.connectivity.insert(mesh.connectivity.end(), cells[c].begin(), cells[c].end());
+    mesh.offsets.push_back(static_cast<std::int64_t>(mesh.connectivity.size()));
+  }
+  metacell::PointField field{"lin", "", {}, false};
+  for (const Point& q : points) field.values.push_back(1 + 2 * q[0] - 3 * q[1] + 5 * q[2]);
+  mesh.point_fields.push_back(field);
+  mesh.cell_fields.push_back({"id", std::vector<double>(cells.size(), 7.0)});
+  return mesh;
+}
+
+TEST(Tetrahedralize, NonConvexCellsAreConedFromTheirCentroid) {
+  for (const OneCell& one : nonconvex_cells()) {
+    SCOPED_TRACE(static_cast<int>(one.type));
+    std::vector<std::int64_t> nodes(one.points.size());
+    for (std::size_t v = 0; v < nodes.size(); ++v) nodes[v] = static_cast<std::int64_t>(v);
+    const CellMesh cells = mesh_of(one.points, {one.type}, {nodes});
+    const double volume = cells_volume(cells);
+
+    ConversionReport report;
+    const metacell::TetMesh tets = metacell::tetrahedralize(cells, report);
+    EXPECT_EQ(report.nonconvex_cells, 1);
+    EXPECT_EQ(report.nonstarshaped_cells, 0);
+    EXPECT_EQ(report.notes.size(), 1u);
+    ASSERT_EQ(tets.tets.size(), one.boundary_triangles);
+    ASSERT_EQ(tets.points.size(), one.points.size() + 1);
+    const auto steiner = static_cast<std::int64_t>(one.points.size());
+    for (const auto& t : tets.tets) {
+      EXPECT_EQ(t[0], steiner);
+      EXPECT_GT(metacell::signed_volume6(tets.points[static_cast<std::size_t>(t[0])], tets.points[static_cast<std::size_t>(t[1])],
+                                         tets.points[static_cast<std::size_t>(t[2])], tets.points[static_cast<std::size_t>(t[3])]),
+                1e-3);
+    }
+    EXPECT_NEAR(tets_volume(tets), volume, 1e-14);
+    // Every boundary triangle is one tet's face, none shared twice.
+    EXPECT_EQ(metacell::check_conformity(tets), static_cast<std::int64_t>(one.boundary_triangles));
+    // The Steiner point: mean of the corners, and so is its point field (a linear one here).
+    Point centroid{0, 0, 0};
+    for (const Point& q : one.points)
+      for (std::size_t k = 0; k < 3; ++k) centroid[k] += q[k] / static_cast<double>(one.points.size());
+    for (std::size_t k = 0; k < 3; ++k) EXPECT_NEAR(tets.points.back()[k], centroid[k], 1e-15);
+    ASSERT_EQ(tets.fields.size(), 2u);
+    EXPECT_NEAR(tets.fields[0].values.back(), 1 + 2 * centroid[0] - 3 * centroid[1] + 5 * centroid[2], 1e-14);
+    EXPECT_DOUBLE_EQ(tets.fields[1].values.back(), 7.0);  // the cell field, averaged to points
+  }
+}
+
+TEST(Tetrahedralize, ConvexCellsKeepTheVertexCone) {
+  ConversionReport report;
+  const std::vector<Point> cube = twisted_cube(0);
+  const metacell::TetMesh tets = metacell::tetrahedralize(mesh_of(cube, {12}, {{0, 1, 2, 3, 4, 5, 6, 7}}), report);
+  EXPECT_EQ(report.nonconvex_cells, 0);
+  EXPECT_EQ(tets.tets.size(), 6u);
+  EXPECT_EQ(tets.points.size(), 8u);
+  EXPECT_TRUE(report.notes.empty());
+}
+
+TEST(Tetrahedralize, NonConvexCellStaysConformingWithItsNeighbour) {
+  // A twisted hexahedron (fallback) under a straight prism on its twisted top face (vertex cone).
+  std::vector<Point> points = twisted_cube(60);
+  for (std::size_t v = 4; v < 8; ++v) points.push_back({points[v][0], points[v][1], 2});
+  const CellMesh cells = mesh_of(points, {12, 12}, {{0, 1, 2, 3, 4, 5, 6, 7}, {4, 5, 6, 7, 8, 9, 10, 11}});
+  ConversionReport report;
+  const metacell::TetMesh tets = metacell::tetrahedralize(cells, report);
+  EXPECT_EQ(report.nonconvex_cells, 1);
+  EXPECT_EQ(tets.tets.size(), 12u + 6u);
+  // 10 outer quads = 20 triangles; a shared face triangulated differently would leave 4 more.
+  EXPECT_EQ(metacell::check_conformity(tets), 20);
+  EXPECT_NEAR(tets_volume(tets), cells_volume(cells), 1e-14);
 }
 
 TEST(VtkXml, EveryEncodingReadsIdentically) {

@@ -1,6 +1,7 @@
 // metacell-render end to end: MPI ranks 1..3 agree byte for byte; errors give messages and codes.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <fstream>
@@ -16,7 +17,8 @@ namespace mr = metacell::render;
 namespace {
 
 const fs::path kBin = METACELL_BINARY_DIR;
-const fs::path kDir = kBin / "render_driver_test";
+// One folder per test process: ctest runs the cases of this program in parallel.
+const fs::path kDir = kBin / ("render_driver_test-" + std::to_string(::getpid()));
 
 std::string slurp(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -96,6 +98,10 @@ TEST_F(RenderDriver, ReferenceAndFloatOutputAgreeWithTiles) {
   const fs::path a = kDir / "tiles.pfm", b = kDir / "reference.pfm";
   ASSERT_EQ(run(base() + " --float " + a.string() + " --force", 2).code, 0);
   ASSERT_EQ(run(base() + " --float " + b.string() + " --reference --force").code, 0);
+  const fs::path c = kDir / "tet_clip.pfm";
+  ASSERT_EQ(run(base() + " --float " + c.string() + " --tet-clip --force").code, 0);
+  const mr::ImageDifference dc = mr::compare_images(mr::read_image(c), mr::read_image(b));
+  for (int ch = 0; ch < 3; ++ch) EXPECT_LE(dc.rmse[ch], 0.5 / 255);
   const mr::ImageDifference d = mr::compare_images(mr::read_image(a), mr::read_image(b));
   for (int c = 0; c < 3; ++c) {
     EXPECT_LE(d.rmse[c], 0.5 / 255);

@@ -199,3 +199,87 @@ TEST_F(RenderImage, PngAndPfmRoundTrip) {
   for (int c = 0; c < 3; ++c) EXPECT_LE(mr::compare_images(pfm, image).max_abs[c], 1e-6);
   EXPECT_THROW(mr::compare_images(png, mr::Image{2, 2, std::vector<float>(16, 0.0f)}), mr::RenderError);
 }
+
+// The other tile algorithm (rays clipped against whole tets) against the reference; the default
+// ZSweep face sweep is what the tests above exercise.
+TEST_F(RenderImage, TetClippingMatchesReference) {
+  const auto tf = test_tf();
+  mr::RenderOptions o;
+  o.face_sweep = false;
+  o.opacity_cutoff = 1.0;
+  o.tiles_x = 3;
+  o.tiles_y = 2;
+  const mr::View view = default_view();
+  mr::TileStats stats;
+  const mr::Image image = mr::render_tiles(reader, 0, tf, view, o, stats);
+  expect_close(image, mr::render_reference(reader, 0, tf, view), "tet clipping vs reference");
+  EXPECT_GT(stats.fragments, 64 * 64);
+  // Tilings agree exactly, as for the face sweep.
+  mr::RenderOptions one = o;
+  one.tiles_x = one.tiles_y = 1;
+  mr::TileStats one_stats;
+  EXPECT_EQ(mr::render_tiles(reader, 0, tf, view, one, one_stats).rgba, image.rgba);
+
+  mr::Camera inside;
+  inside.position = {0.1, -0.2, 0.05};
+  inside.focal_point = {1, 0.3, 0.2};
+  inside.view_up = {0, 0, 1};
+  inside.view_angle = 60;
+  const mr::View iview(inside, 40, 40);
+  mr::TileStats istats;
+  const mr::Image iimage = mr::render_tiles(reader, 0, tf, iview, o, istats);
+  expect_finite(iimage);
+  expect_close(iimage, mr::render_reference(reader, 0, tf, iview), "tet clipping, camera inside, vs reference");
+
+  mr::Camera ortho = mr::default_camera(reader.info().bounds);
+  ortho.orthographic = true;
+  const mr::View oview(ortho, 48, 48);
+  mr::TileStats ostats;
+  expect_close(mr::render_tiles(reader, 0, tf, oview, o, ostats), mr::render_reference(reader, 0, tf, oview),
+               "tet clipping, orthographic, vs reference");
+}
+
+// A cube with a spherical cavity and a slot cut through it: rays leave and re-enter the mesh,
+// so the exit-face rule of the face sweep matters (integrating across the gaps would add opacity).
+TEST_F(RenderImage, HolesAndGapsContributeNothing) {
+  metacell::ConvertOptions options;
+  options.fields = {"Radius"};
+  metacell::ConversionReport report;
+  metacell::TetMesh mesh = metacell::convert({"synthetic:12"}, options, report);
+  std::vector<std::array<std::int64_t, 4>> kept;
+  for (const auto& t : mesh.tets) {
+    mr::Vec3 c{0, 0, 0};
+    for (auto v : t)
+      for (int i = 0; i < 3; ++i) c[i] += mesh.points[static_cast<std::size_t>(v)][i] / 4;
+    const bool cavity = c[0] * c[0] + c[1] * c[1] + c[2] * c[2] < 0.45;
+    const bool slot = std::abs(c[0] - 0.6) < 0.12;
+    if (!cavity && !slot) kept.push_back(t);
+  }
+  ASSERT_LT(kept.size(), mesh.tets.size() * 9 / 10);
+  mesh.tets = kept;
+  const fs::path path = fs::path(METACELL_BINARY_DIR) / "render_image_test" / "holes.hdf";
+  metacell::preprocess::Options pre;
+  pre.metacell_cells = 300;
+  metacell::format::WriteOptions write;
+  write.overwrite = true;
+  metacell::preprocess::write_container(mesh, path, pre, write, {});
+  metacell::format::ContainerReader holes(path);
+
+  const auto tf = mr::builtin_transfer_function("constant", 0, 2);  // the same attenuation everywhere
+  const mr::View view(mr::orbit(mr::default_camera(holes.info().bounds), 0, 0, 1.5), 48, 48);
+  const mr::Image ref = mr::render_reference(holes, 0, tf, view);
+  for (bool faces : {false, true}) {
+    mr::RenderOptions o;
+    o.face_sweep = faces;
+    o.opacity_cutoff = 1.0;
+    o.tiles_x = o.tiles_y = 2;
+    mr::TileStats stats;
+    expect_close(mr::render_tiles(holes, 0, tf, view, o, stats), ref, faces ? "holes, face sweep" : "holes, tet sweep");
+  }
+  // The gaps matter: the full cube is more opaque than the holed one along the central ray.
+  mr::RenderOptions o;
+  mr::TileStats stats;
+  const mr::Image full = mr::render_tiles(reader, 0, tf, view, o, stats);
+  const std::size_t centre = 4 * (24 * 48 + 24) + 3;
+  EXPECT_GT(full.rgba[centre], ref.rgba[centre] + 0.05f);
+}

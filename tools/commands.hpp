@@ -12,5 +12,6 @@ void add_fields(CLI::App& app, int& exit_code);
 void add_info(CLI::App& app, int& exit_code);
 void add_verify(CLI::App& app, int& exit_code);
 void add_stab(CLI::App& app, int& exit_code);
+void add_compare(CLI::App& app, int& exit_code);
 
 }  // namespace metacell::tools

@@ -36,7 +36,7 @@ void run_demo(const DemoOptions& d) {
   const auto t0 = std::chrono::steady_clock::now();
   const IngestResult r = run_ingest(ingest);
   std::printf("1. generated synthetic:%d — %lld points, %lld tetrahedra, fields Radius and Wave\n", d.size,
-              static_cast<long long>(r.conversion.points_out), static_cast<long long>(r.conversion.tets_out));
+              static_cast<long long>(r.conversion.points_final), static_cast<long long>(r.conversion.tets_final));
   std::printf("2. wrote %s — %lld meta-cells, vertex duplication %.3f (%.2f s)\n", container.c_str(),
               static_cast<long long>(r.partition.metacells), r.partition.duplication_ratio,
               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());

@@ -47,6 +47,10 @@ nlohmann::json ingest_report_json(const IngestOptions& options, const IngestResu
   j["cells_dropped_blanked"] = c.cells_dropped_blanked;
   j["merged_points"] = c.merged_points;
   j["tets_out"] = c.tets_out;
+  j["tets_final"] = c.tets_final;
+  j["points_final"] = c.points_final;
+  j["nonconvex_cells"] = c.nonconvex_cells;
+  j["nonstarshaped_cells"] = c.nonstarshaped_cells;
   j["degenerate_tets"] = c.degenerate_tets;
   j["degenerate_tets_removed"] = c.degenerate_tets_removed;
   j["inverted_tets"] = c.inverted_tets;
@@ -78,7 +82,11 @@ void print_ingest_report(const IngestOptions& options, const IngestResult& r) {
   std::printf("  tets         %lld (%lld zero-volume kept, %lld collapsed removed, %lld re-oriented)\n",
               static_cast<long long>(c.tets_out), static_cast<long long>(c.degenerate_tets),
               static_cast<long long>(c.degenerate_tets_removed), static_cast<long long>(c.inverted_tets));
-  std::printf("  points       %lld distinct, %s coordinates\n", static_cast<long long>(c.points_out), c.precision.c_str());
+  if (c.nonconvex_cells)
+    std::printf("  non-convex   %lld cells re-split about an inner point, %lld tangled (overlap kept, re-oriented)\n",
+                static_cast<long long>(c.nonconvex_cells - c.nonstarshaped_cells), static_cast<long long>(c.nonstarshaped_cells));
+  std::printf("  final        %lld tets, %lld points (after refinement), %s coordinates\n", static_cast<long long>(c.tets_final),
+              static_cast<long long>(c.points_final), c.precision.c_str());
   if (!c.field.empty()) std::printf("  field        %s [%.9g, %.9g]\n", c.field.c_str(), c.field_min, c.field_max);
   for (const auto& n : c.notes) std::printf("  note         %s\n", n.c_str());
   std::printf("  meta-cells   %lld (%lld..%lld cells), duplication %.3f\n", static_cast<long long>(p.metacells),

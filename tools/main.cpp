@@ -1,4 +1,4 @@
-// metacell: demo, ingest, fields, info, verify, stab. The MPI drivers are metacell-query and metacell-render.
+// metacell: demo, ingest, fields, info, verify, stab, compare. The MPI drivers are metacell-query and metacell-render.
 #include <iostream>
 
 #include "commands.hpp"
@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
   metacell::tools::add_info(app, exit_code);
   metacell::tools::add_verify(app, exit_code);
   metacell::tools::add_stab(app, exit_code);
+  metacell::tools::add_compare(app, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

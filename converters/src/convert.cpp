@@ -116,7 +116,11 @@ void report_progress(const ConvertOptions& options, double fraction) {
 }
 
 void fill_report(const TetMesh& mesh, ConversionReport& report) {
+  // Called on the returned mesh, so these count after degenerate removal and refinement
+  // (tets_out counts the split before either).
   report.points_out = static_cast<std::int64_t>(mesh.points.size());
+  report.points_final = static_cast<std::int64_t>(mesh.points.size());
+  report.tets_final = static_cast<std::int64_t>(mesh.tets.size());
   report.precision = mesh.points_need_float64 ? "float64" : "float32";
   if (mesh.fields.empty()) return;
   const PointField& field = mesh.fields.front();
@@ -223,7 +227,8 @@ TetMesh convert(const std::vector<std::filesystem::path>& inputs, const ConvertO
   detail::select_fields(cells, options.fields, file);
 
   std::vector<std::int64_t> source;
-  TetMesh mesh = detail::tetrahedralize_cells(cells, report, source);
+  std::vector<bool> keeps_sign;  // which tets come from tangled cells; orientation below fixes them all
+  TetMesh mesh = detail::tetrahedralize_cells(cells, report, source, keeps_sign);
   if (mesh.tets.empty())
     throw InputError(file, "", "no 3-D cells to convert (" + std::to_string(report.cells_in) + " cells read, all skipped or blanked)");
   detail::report_progress(options, 0.6);
@@ -236,7 +241,13 @@ TetMesh convert(const std::vector<std::filesystem::path>& inputs, const ConvertO
     mesh.fields.push_back({field.name, "", detail::average_tet_values_to_points(mesh, per_tet), false});
   }
   detail::order_fields(mesh, options.fields);
-  orient_and_classify(mesh, report);
+  // Every tet leaves positively oriented (the downstream contract): the negative tets of cells that
+  // are tangled in the input are re-oriented and reported, not kept signed.
+  detail::orient_and_classify(mesh, report, {});
+  if (report.nonstarshaped_cells > 0)
+    report.notes.push_back(std::to_string(report.nonstarshaped_cells) +
+                           " cells are tangled in the input (no point sees all their faces): their re-oriented "
+                           "tets overlap, so the mesh volume exceeds the cells' signed volume there");
   detail::report_progress(options, 0.75);
   if (options.refine > 0) mesh = refine(mesh, options.refine);
   mesh.points_need_float64 = detail::points_need_float64(mesh);

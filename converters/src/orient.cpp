@@ -2,7 +2,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "metacell/converters.hpp"
+#include "pipeline.hpp"
 
 namespace metacell {
 
@@ -40,9 +40,12 @@ double longest_edge(const TetMesh& mesh, const std::array<std::int64_t, 4>& t) {
 // are kept as they are (they contour and render to nothing, and dropping them could open holes in
 // a mesh whose neighbours reference their faces). Tets with a repeated vertex (collapsed by point
 // merging) are removed; they are zero-volume too and are counted in both counters.
-void orient_and_classify(TetMesh& mesh, ConversionReport& report) {
+void orient_and_classify(TetMesh& mesh, ConversionReport& report) { detail::orient_and_classify(mesh, report, {}); }
+
+void detail::orient_and_classify(TetMesh& mesh, ConversionReport& report, const std::vector<bool>& keeps_sign) {
   constexpr double kRelativeZeroVolume = 1e-14;
   std::size_t kept = 0;
+  std::int64_t kept_negative = 0;
   for (std::size_t t = 0; t < mesh.tets.size(); ++t) {
     std::array<std::int64_t, 4> tet = mesh.tets[t];
     if (has_repeated_vertex(tet)) {
@@ -56,6 +59,8 @@ void orient_and_classify(TetMesh& mesh, ConversionReport& report) {
     const double edge = longest_edge(mesh, tet);
     if (std::abs(volume6) <= kRelativeZeroVolume * edge * edge * edge) {
       ++report.degenerate_tets;
+    } else if (volume6 < 0 && t < keeps_sign.size() && keeps_sign[t]) {
+      ++kept_negative;
     } else if (volume6 < 0) {
       std::swap(tet[2], tet[3]);
       ++report.inverted_tets;
@@ -63,6 +68,10 @@ void orient_and_classify(TetMesh& mesh, ConversionReport& report) {
     mesh.tets[kept++] = tet;
   }
   mesh.tets.resize(kept);
+  if (kept_negative > 0)
+    report.notes.push_back(std::to_string(kept_negative) +
+                           " negatively oriented tets kept (cells not star-shaped about any point: their signed "
+                           "split sums to the cell's volume, re-orienting it would overlap)");
 }
 
 }  // namespace metacell

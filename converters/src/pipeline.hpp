@@ -15,6 +15,14 @@ namespace metacell::detail {
 // are NOT carried: the caller averages them once the points are merged.
 TetMesh tetrahedralize_cells(const CellMesh& cells, ConversionReport& report,
                              std::vector<std::int64_t>& tet_source_cell);
+// The same, also telling for every tet whether it belongs to a cell not star-shaped about any
+// point (ConversionReport::nonstarshaped_cells): its signed split must not be re-oriented.
+TetMesh tetrahedralize_cells(const CellMesh& cells, ConversionReport& report,
+                             std::vector<std::int64_t>& tet_source_cell, std::vector<bool>& tet_keeps_sign);
+
+// orient_and_classify() that leaves the tets flagged in keeps_sign (indexed like mesh.tets, may
+// be empty) as they are: flipping them would overlap the other tets of their cell.
+void orient_and_classify(TetMesh& mesh, ConversionReport& report, const std::vector<bool>& keeps_sign);
 
 // Volume-weighted average of per-tet values at the points: each tet gives |volume| * value to its
 // four vertices. Points touched only by zero-volume tets get the plain mean of those tets' values.

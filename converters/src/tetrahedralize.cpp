@@ -6,7 +6,11 @@
 // through its smallest global point id (Dompierre et al. 1999), so two cells sharing a face always
 // agree; the cell is then the cone from its smallest-id vertex over the faces not touching it
 // (that vertex lies on all its own faces' diagonals): pyramid 2 tets, wedge 3, hexahedron 6.
+// A non-convex cell whose cone would invert a tet is coned from a Steiner point at its vertex
+// centroid over the same face triangles instead (ConversionReport::nonconvex_cells).
 #include <algorithm>
+#include <cmath>
+#include <optional>
 #include <span>
 #include <stdexcept>
 #include <string>
@@ -107,76 +111,273 @@ constexpr std::array<Face, 6> kHexFaces{{{0, 3, 2, 1}, {4, 5, 6, 7}, {0, 1, 5, 4
 constexpr std::array<Face, 5> kWedgeFaces{{{0, 2, 1, -1}, {3, 4, 5, -1}, {0, 1, 4, 3}, {0, 3, 5, 2}, {1, 2, 5, 4}}};
 constexpr std::array<Face, 5> kPyramidFaces{{{0, 3, 2, 1}, {0, 1, 4, -1}, {1, 2, 4, -1}, {2, 3, 4, -1}, {3, 0, 4, -1}}};
 
-// Cone from the cell's smallest-id vertex over the faces that do not contain it; quads split
-// along the diagonal through their smallest-id vertex. Each tet (apex, a, b, c) with (a, b, c)
-// counter-clockwise from outside is positively oriented.
-void cone_from_smallest_vertex(std::span<const std::int64_t> node, std::span<const Face> faces, std::vector<Tet>& tets) {
-  const auto apex_local = static_cast<int>(std::min_element(node.begin(), node.end()) - node.begin());
-  const std::int64_t apex = node[static_cast<std::size_t>(apex_local)];
-  for (const Face& face : faces) {
-    const int corners = face[3] < 0 ? 3 : 4;
-    bool touches_apex = false;
-    for (int q = 0; q < corners; ++q) touches_apex |= node[static_cast<std::size_t>(face[static_cast<std::size_t>(q)])] == apex;
-    if (touches_apex) continue;
-    auto at = [&](int q) { return node[static_cast<std::size_t>(face[static_cast<std::size_t>(q % corners)])]; };
-    if (corners == 3) {
-      tets.push_back({apex, at(0), at(1), at(2)});
-      continue;
-    }
-    int m = 0;
-    for (int q = 1; q < 4; ++q)
-      if (at(q) < at(m)) m = q;
-    tets.push_back({apex, at(m), at(m + 1), at(m + 2)});
-    tets.push_back({apex, at(m), at(m + 2), at(m + 3)});
-  }
-}
+// The corners of one linear 3-D cell (a voxel in hexahedron order) and its faces.
+struct CellShape {
+  std::array<std::int64_t, 8> corner{};
+  std::size_t corners = 0;
+  std::span<const Face> faces;  // empty for a tetrahedron: its one tet is the cell
+  std::span<const std::int64_t> nodes() const { return std::span(corner).first(corners); }
+};
 
 // VTK's voxel numbers its corners like the structured bits (x fastest); the hexahedron goes
 // around each face.
 constexpr std::array<int, 8> kVoxelToHex{0, 1, 3, 2, 4, 5, 7, 6};
 
-// Appends the tets of one cell; false when its type is not a 3-D cell metacell can fill.
-// Quadratic cells use their corner nodes, which VTK lists first.
-bool split_cell(std::uint8_t type, std::span<const std::int64_t> node, std::vector<Tet>& tets) {
-  auto needs = [&](std::size_t count) {
-    if (node.size() < count) throw std::invalid_argument("tetrahedralize: cell has too few nodes for its type");
+// The shape of a cell metacell can fill, or nothing (2-D, polyhedra, ...). Quadratic cells use
+// their corner nodes, which VTK lists first.
+std::optional<CellShape> cell_shape(std::uint8_t type, std::span<const std::int64_t> node) {
+  auto shape = [&](std::size_t corners, std::span<const Face> faces) {
+    if (node.size() < corners) throw std::invalid_argument("tetrahedralize: cell has too few nodes for its type");
+    CellShape cell;
+    cell.corners = corners;
+    cell.faces = faces;
+    std::copy_n(node.begin(), corners, cell.corner.begin());
+    return cell;
   };
   switch (type) {
     case kTetra:
     case kQuadraticTetra:
-      needs(4);
-      tets.push_back({node[0], node[1], node[2], node[3]});
-      return true;
+      return shape(4, {});
     case kVoxel: {
-      needs(8);
-      std::array<std::int64_t, 8> hex{};
-      for (std::size_t h = 0; h < 8; ++h) hex[h] = node[static_cast<std::size_t>(kVoxelToHex[h])];
-      cone_from_smallest_vertex(hex, kHexFaces, tets);
-      return true;
+      CellShape cell = shape(8, kHexFaces);
+      for (std::size_t h = 0; h < 8; ++h) cell.corner[h] = node[static_cast<std::size_t>(kVoxelToHex[h])];
+      return cell;
     }
     case kHexahedron:
     case kQuadraticHexahedron:
     case kTriquadraticHexahedron:
-      needs(8);
-      cone_from_smallest_vertex(node.first(8), kHexFaces, tets);
-      return true;
+      return shape(8, kHexFaces);
     case kWedge:
     case kQuadraticWedge:
     case kBiquadraticQuadraticWedge:
-      needs(6);
-      cone_from_smallest_vertex(node.first(6), kWedgeFaces, tets);
-      return true;
+      return shape(6, kWedgeFaces);
     case kPyramid:
     case kQuadraticPyramid:
-      needs(5);
-      cone_from_smallest_vertex(node.first(5), kPyramidFaces, tets);
-      return true;
+      return shape(5, kPyramidFaces);
     default:
-      return false;
+      return std::nullopt;
   }
 }
 
-void split_unstructured(const CellMesh& cells, TetMesh& out, std::vector<std::int64_t>& source, ConversionReport& report) {
+// Calls visit(a, b, c) for every boundary triangle of the cell, counter-clockwise from outside;
+// quads are split along the diagonal through their smallest global id, so every split of the
+// cell that uses these triangles conforms to its neighbours.
+template <class Visit>
+void for_each_boundary_triangle(const CellShape& cell, Visit visit) {
+  for (const Face& face : cell.faces) {
+    const int corners = face[3] < 0 ? 3 : 4;
+    auto at = [&](int q) { return cell.corner[static_cast<std::size_t>(face[static_cast<std::size_t>(q % corners)])]; };
+    if (corners == 3) {
+      visit(at(0), at(1), at(2));
+      continue;
+    }
+    int m = 0;
+    for (int q = 1; q < 4; ++q)
+      if (at(q) < at(m)) m = q;
+    visit(at(m), at(m + 1), at(m + 2));
+    visit(at(m), at(m + 2), at(m + 3));
+  }
+}
+
+// Cone from the cell's smallest-id vertex over the boundary triangles that do not contain it
+// (it lies on the diagonals of all its own quads): pyramid 2 tets, wedge 3, hexahedron 6. Each
+// tet (apex, a, b, c) with (a, b, c) counter-clockwise from outside is positively oriented.
+void cone_from_smallest_vertex(const CellShape& cell, std::vector<Tet>& tets) {
+  const std::span<const std::int64_t> node = cell.nodes();
+  const std::int64_t apex = *std::min_element(node.begin(), node.end());
+  for_each_boundary_triangle(cell, [&](std::int64_t a, std::int64_t b, std::int64_t c) {
+    if (a != apex && b != apex && c != apex) tets.push_back({apex, a, b, c});
+  });
+}
+
+using Point = std::array<double, 3>;
+
+// The zero-volume rule of orient_and_classify(): |6V| <= 1e-14 L^3, L the longest edge.
+bool is_zero_volume(double volume6, const std::array<const Point*, 4>& corner) {
+  double longest2 = 0;
+  for (std::size_t u = 0; u < 4; ++u)
+    for (std::size_t v = u + 1; v < 4; ++v) {
+      double d2 = 0;
+      for (std::size_t k = 0; k < 3; ++k) d2 += ((*corner[u])[k] - (*corner[v])[k]) * ((*corner[u])[k] - (*corner[v])[k]);
+      longest2 = std::max(longest2, d2);
+    }
+  return std::abs(volume6) <= 1e-14 * longest2 * std::sqrt(longest2);
+}
+
+// A cell with a repeated or coincident corner (a collapsed hexahedron standing for a wedge, ...)
+// legitimately splits into some zero-volume tets.
+bool has_coincident_corners(const CellShape& cell, const std::vector<Point>& points) {
+  const std::span<const std::int64_t> node = cell.nodes();
+  for (std::size_t u = 0; u < node.size(); ++u)
+    for (std::size_t v = u + 1; v < node.size(); ++v)
+      if (points[static_cast<std::size_t>(node[u])] == points[static_cast<std::size_t>(node[v])]) return true;
+  return false;
+}
+
+// A cell whose volume is zero by the tet rule, L = its longest corner-to-corner distance.
+bool is_flat(double volume6, const CellShape& cell, const std::vector<Point>& points) {
+  const std::span<const std::int64_t> node = cell.nodes();
+  double longest2 = 0;
+  for (std::size_t u = 0; u < node.size(); ++u)
+    for (std::size_t v = u + 1; v < node.size(); ++v) {
+      const Point& p = points[static_cast<std::size_t>(node[u])];
+      const Point& q = points[static_cast<std::size_t>(node[v])];
+      longest2 = std::max(longest2, (p[0] - q[0]) * (p[0] - q[0]) + (p[1] - q[1]) * (p[1] - q[1]) + (p[2] - q[2]) * (p[2] - q[2]));
+    }
+  return std::abs(volume6) <= 1e-14 * longest2 * std::sqrt(longest2);
+}
+
+// Signed volumes (times 6) of a split's tets; index `steiner` stands for the point `extra`.
+std::vector<double> tet_volumes6(const std::vector<Tet>& tets, const std::vector<Point>& points, std::int64_t steiner,
+                                 const Point& extra) {
+  std::vector<double> volumes;
+  for (const Tet& t : tets) {
+    std::array<const Point*, 4> p{};
+    for (std::size_t k = 0; k < 4; ++k) p[k] = t[k] == steiner ? &extra : &points[static_cast<std::size_t>(t[k])];
+    volumes.push_back(signed_volume6(*p[0], *p[1], *p[2], *p[3]));
+  }
+  return volumes;
+}
+
+// Whether every tet of a split has the orientation of the cell (`sign`), none zero unless the
+// cell itself is degenerate. A cell listed mirror-wise splits into all-negative tets: that is
+// fine, orient_and_classify() flips them all without overlaps.
+bool split_is_consistent(const std::vector<Tet>& tets, const std::vector<double>& volumes6, double sign,
+                         bool degenerate_cell, const std::vector<Point>& points, std::int64_t steiner,
+                         const Point& extra) {
+  for (std::size_t t = 0; t < tets.size(); ++t) {
+    if (sign * volumes6[t] < 0) return false;
+    if (degenerate_cell) continue;
+    std::array<const Point*, 4> p{};
+    for (std::size_t k = 0; k < 4; ++k)
+      p[k] = tets[t][k] == steiner ? &extra : &points[static_cast<std::size_t>(tets[t][k])];
+    if (is_zero_volume(volumes6[t], p)) return false;
+  }
+  return true;
+}
+
+// How much volume (times 6) of a split points against the cell's orientation.
+double wrong_way_volume6(const std::vector<double>& volumes6, double sign) {
+  double wrong = 0;
+  for (double v : volumes6) wrong += std::max(0.0, -sign * v);
+  return wrong;
+}
+
+Point vertex_centroid(const CellShape& cell, const std::vector<Point>& points) {
+  Point centroid{0, 0, 0};
+  for (std::int64_t v : cell.nodes())
+    for (std::size_t k = 0; k < 3; ++k) centroid[k] += points[static_cast<std::size_t>(v)][k];
+  for (double& x : centroid) x /= static_cast<double>(cell.corners);
+  return centroid;
+}
+
+// A point strictly inside the kernel of the cell's boundary triangulation (where every boundary
+// triangle sees it on its inner side), or nothing when the kernel is empty or flat. The kernel is
+// convex, an intersection of half-spaces (signed_volume6(x, a, b, c) = N.(a - x), N the triangle's
+// normal): the mean of its vertices (feasible intersections of three triangle planes) lies inside.
+std::optional<Point> kernel_point(const CellShape& cell, const std::vector<Point>& points, double sign) {
+  struct Plane {
+    Point normal;
+    double offset;  // inside: sign * (offset - normal.x) >= 0
+  };
+  std::vector<Plane> planes;
+  auto dot = [](const Point& u, const Point& v) { return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]; };
+  auto cross = [](const Point& u, const Point& v) {
+    return Point{u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]};
+  };
+  auto minus = [](const Point& u, const Point& v) { return Point{u[0] - v[0], u[1] - v[1], u[2] - v[2]}; };
+  for_each_boundary_triangle(cell, [&](std::int64_t a, std::int64_t b, std::int64_t c) {
+    const Point& pa = points[static_cast<std::size_t>(a)];
+    const Point n = cross(minus(points[static_cast<std::size_t>(b)], pa), minus(points[static_cast<std::size_t>(c)], pa));
+    if (dot(n, n) > 0) planes.push_back({n, dot(n, pa)});
+  });
+  const Point centroid = vertex_centroid(cell, points);
+  double scale = 0;  // cell size, for the tolerances
+  for (std::int64_t v : cell.nodes()) {
+    const Point d = minus(points[static_cast<std::size_t>(v)], centroid);
+    scale = std::max(scale, std::sqrt(dot(d, d)));
+  }
+  Point sum{0, 0, 0};
+  int vertices = 0;
+  for (std::size_t i = 0; i < planes.size(); ++i)
+    for (std::size_t j = i + 1; j < planes.size(); ++j)
+      for (std::size_t k = j + 1; k < planes.size(); ++k) {
+        const Point &ni = planes[i].normal, &nj = planes[j].normal, &nk = planes[k].normal;
+        const Point jk = cross(nj, nk), ki = cross(nk, ni), ij = cross(ni, nj);
+        const double det = dot(ni, jk);
+        if (std::abs(det) <= 1e-9 * std::sqrt(dot(ni, ni) * dot(nj, nj) * dot(nk, nk))) continue;  // no single point
+        Point x{};
+        for (std::size_t d = 0; d < 3; ++d)
+          x[d] = (planes[i].offset * jk[d] + planes[j].offset * ki[d] + planes[k].offset * ij[d]) / det;
+        const bool inside = std::all_of(planes.begin(), planes.end(), [&](const Plane& p) {
+          return sign * (p.offset - dot(p.normal, x)) >= -1e-12 * std::sqrt(dot(p.normal, p.normal)) * scale;
+        });
+        if (!inside) continue;
+        for (std::size_t d = 0; d < 3; ++d) sum[d] += x[d];
+        ++vertices;
+      }
+  if (vertices == 0) return std::nullopt;
+  for (double& x : sum) x /= vertices;
+  return sum;
+}
+
+// Adds the Steiner point with every point field's mean over the cell's corners.
+void add_steiner_point(const CellShape& cell, const Point& centroid, TetMesh& out) {
+  out.points.push_back(centroid);
+  for (PointField& field : out.fields) {
+    double sum = 0;
+    for (std::int64_t v : cell.nodes()) sum += field.values[static_cast<std::size_t>(v)];
+    field.values.push_back(sum / static_cast<double>(cell.corners));
+  }
+}
+
+// A non-convex cell (crushed hexahedron, twisted wedge) can make the vertex cone invert a tet;
+// re-orienting it later would overlap the other tets of the cell. Such a cell is coned from a
+// Steiner point over the same boundary triangles instead (hexahedron 12 tets, wedge 8, pyramid
+// 6), so its neighbours still conform: its vertex centroid, else a point of its kernel. A cell
+// with an empty kernel (folded faces) is star-shaped about no point: the split with less
+// wrong-way volume is kept, signed (it still sums to the cell's volume), and counted.
+// Returns true for such a cell: its negative tets must stay as they are.
+bool resplit_if_nonconvex(const CellShape& cell, std::vector<Tet>& tets, TetMesh& out, ConversionReport& report) {
+  if (cell.faces.empty()) return false;
+  const Point unused{0, 0, 0};
+  const std::vector<double> volumes6 = tet_volumes6(tets, out.points, -1, unused);
+  double total6 = 0;
+  for (double v : volumes6) total6 += v;
+  if (is_flat(total6, cell, out.points)) return false;  // nothing to orient against
+  const double sign = total6 > 0 ? 1.0 : -1.0;
+  const bool degenerate = has_coincident_corners(cell, out.points);
+  if (split_is_consistent(tets, volumes6, sign, degenerate, out.points, -1, unused)) return false;
+
+  ++report.nonconvex_cells;
+  Point centre = vertex_centroid(cell, out.points);
+  const auto steiner = static_cast<std::int64_t>(out.points.size());
+  std::vector<Tet> coned;
+  for_each_boundary_triangle(cell, [&](std::int64_t a, std::int64_t b, std::int64_t c) { coned.push_back({steiner, a, b, c}); });
+  std::vector<double> coned6 = tet_volumes6(coned, out.points, steiner, centre);
+  if (!split_is_consistent(coned, coned6, sign, degenerate, out.points, steiner, centre)) {
+    // Not star-shaped about its centroid: any point of the kernel will do, if there is one.
+    const std::optional<Point> kernel = kernel_point(cell, out.points, sign);
+    std::vector<double> kernel6;
+    if (kernel) kernel6 = tet_volumes6(coned, out.points, steiner, *kernel);
+    if (kernel && split_is_consistent(coned, kernel6, sign, degenerate, out.points, steiner, *kernel)) {
+      centre = *kernel;
+      ++report.kernel_steiner_cells;
+    } else {
+      ++report.nonstarshaped_cells;
+      if (wrong_way_volume6(volumes6, sign) <= wrong_way_volume6(coned6, sign)) return true;
+      add_steiner_point(cell, centre, out);
+      tets = std::move(coned);
+      return true;
+    }
+  }
+  add_steiner_point(cell, centre, out);
+  tets = std::move(coned);
+  return false;
+}
+
+void split_unstructured(const CellMesh& cells, TetMesh& out, std::vector<std::int64_t>& source, std::vector<bool>& keeps_sign,
+                        ConversionReport& report) {
   if (cells.types.empty()) return;
   if (cells.offsets.size() != cells.types.size() + 1)
     throw std::invalid_argument("tetrahedralize: offsets must have one entry more than types");
@@ -192,23 +393,49 @@ void split_unstructured(const CellMesh& cells, TetMesh& out, std::vector<std::in
         throw std::invalid_argument("tetrahedralize: cell " + std::to_string(c) + " uses point " + std::to_string(v) +
                                     " out of range");
     const std::string name = io::cell_type_name(cells.types[c]);
-    tets.clear();
-    if (!split_cell(cells.types[c], node, tets)) {
+    const std::optional<CellShape> cell = cell_shape(cells.types[c], node);
+    if (!cell) {
       ++report.cells_skipped_by_type[name];
       continue;
     }
     ++report.cells_in_by_type[name];
+    tets.clear();
+    bool signed_split = false;
+    if (cell->faces.empty()) {
+      tets.push_back({cell->corner[0], cell->corner[1], cell->corner[2], cell->corner[3]});
+    } else {
+      cone_from_smallest_vertex(*cell, tets);
+      signed_split = resplit_if_nonconvex(*cell, tets, out, report);
+    }
     for (const Tet& t : tets) {
       out.tets.push_back(t);
       source.push_back(static_cast<std::int64_t>(c));
+      keeps_sign.push_back(signed_split);
     }
   }
   report.cells_in += static_cast<std::int64_t>(cells.types.size());
 }
 
+void note_nonconvex_cells(ConversionReport& report) {
+  if (report.nonconvex_cells > 0)
+    report.notes.push_back(std::to_string(report.nonconvex_cells) + " non-convex cells (vertex cone inverted a tet); " +
+                           std::to_string(report.nonconvex_cells - report.nonstarshaped_cells) +
+                           " re-split about a Steiner point (" + std::to_string(report.kernel_steiner_cells) +
+                           " of them a kernel point, not the centroid)");
+  if (report.nonstarshaped_cells > 0)
+    report.notes.push_back("warning: " + std::to_string(report.nonstarshaped_cells) +
+                           " non-convex cells are not star-shaped about any point; their split keeps negative tets");
+}
+
 }  // namespace
 
 TetMesh tetrahedralize_cells(const CellMesh& cells, ConversionReport& report, std::vector<std::int64_t>& tet_source_cell) {
+  std::vector<bool> keeps_sign;
+  return tetrahedralize_cells(cells, report, tet_source_cell, keeps_sign);
+}
+
+TetMesh tetrahedralize_cells(const CellMesh& cells, ConversionReport& report, std::vector<std::int64_t>& tet_source_cell,
+                             std::vector<bool>& tet_keeps_sign) {
   // Readers may have counted their cells already (conv-b's drop 2-D cells while reading): the
   // counters describe this CellMesh, so they are set here, not added to.
   report.cells_in = 0;
@@ -222,8 +449,14 @@ TetMesh tetrahedralize_cells(const CellMesh& cells, ConversionReport& report, st
     if (field.values.size() != out.points.size())
       throw std::invalid_argument("tetrahedralize: point field " + field.name + " has the wrong length");
   tet_source_cell.clear();
-  split_unstructured(cells, out, tet_source_cell, report);
+  report.nonconvex_cells = 0;
+  report.nonstarshaped_cells = 0;
+  report.kernel_steiner_cells = 0;
+  tet_keeps_sign.clear();
+  split_unstructured(cells, out, tet_source_cell, tet_keeps_sign, report);
+  note_nonconvex_cells(report);
   split_blocks(cells, out, tet_source_cell, report);
+  tet_keeps_sign.resize(out.tets.size(), false);
   report.tets_out = static_cast<std::int64_t>(out.tets.size());
   return out;
 }

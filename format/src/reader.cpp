@@ -4,6 +4,7 @@
 #include <map>
 #include <set>
 
+#include "bbio_walk.hpp"
 #include "hdf5_util.hpp"
 #include "layout.hpp"
 #include "metacell/format.hpp"
@@ -328,29 +329,7 @@ std::vector<std::int64_t> ContainerReader::stab(std::size_t field, double value)
     return it->second[static_cast<std::size_t>(j - b * epb)];
   };
 
-  std::vector<std::int64_t> hits;
-  if (nn == 0 || std::isnan(value)) return hits;
-  std::int64_t current = 0;
-  for (std::int64_t steps = 0; current >= 0; ++steps) {
-    if (steps > nn) throw FormatError(ctx + ": cycle in the tree");
-    const BBIONode n = node(current);
-    for (std::int64_t j = 0; j < n.entry_count; ++j) {
-      const BBIOEntry& e = entry(n.entry_offset + j);
-      if (value < n.split) {
-        if (e.lo > value) break;
-        hits.push_back(e.lo_metacell);
-      } else if (value > n.split) {
-        if (e.hi < value) break;
-        hits.push_back(e.hi_metacell);
-      } else {
-        hits.push_back(e.lo_metacell);
-      }
-    }
-    if (value == n.split) break;
-    current = value < n.split ? n.left : n.right;
-  }
-  std::sort(hits.begin(), hits.end());
-  return hits;
+  return walk_bbio(nn, value, node, entry, [&] { throw FormatError(ctx + ": cycle in the tree"); });
 }
 
 }  // namespace metacell::format

@@ -30,7 +30,7 @@ struct Options {
   std::string background = "0,0,0", float_output, stats_output;
   double azimuth = 0, elevation = 0, zoom = 1, cutoff = 0.999;
   int views = 1;
-  bool ortho = false, reference = false, force = false, alpha = false;
+  bool ortho = false, reference = false, force = false, alpha = false, tet_clip = false;
 };
 
 std::pair<int, int> parse_pair(const std::string& text, const char* what) {
@@ -79,6 +79,7 @@ Job prepare_job(const Options& opt, const format::ContainerReader& reader) {
   std::tie(job.width, job.height) = parse_pair(opt.size, "--size");
   std::tie(job.render.tiles_x, job.render.tiles_y) = parse_pair(opt.tiles, "--tiles");
   job.render.opacity_cutoff = opt.cutoff;
+  job.render.face_sweep = !opt.tet_clip;
   job.background = parse_background(opt.background);
   const auto& info = reader.info();
   if (info.fields.empty()) throw RenderError(opt.input + ": the container has no point field");
@@ -229,7 +230,9 @@ void write_stats(const Job& job, const std::vector<TileRecord>& records, const n
   j["size"] = {job.width, job.height};
   j["tiles"] = {job.render.tiles_x, job.render.tiles_y};
   j["views"] = job.opt.views;
-  j["algorithm"] = job.opt.reference ? "reference ray caster" : "meta-cell sweep (tiles)";
+  j["algorithm"] = job.opt.reference ? "reference ray caster"
+                   : job.render.face_sweep ? "meta-cell sweep, ZSweep face crossings"
+                                           : "meta-cell sweep, per-tet ray clipping";
   j["opacity_cutoff"] = job.render.opacity_cutoff;
   j["phases_seconds"] = phases;
   TileStats total;
@@ -279,6 +282,7 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--opacity-cutoff", o.cutoff, "stop a pixel at this opacity (default 0.999; 1 = never)");
   app.add_flag("--alpha", o.alpha, "write RGBA PNG (unpremultiplied) instead of RGB over the background");
   app.add_flag("--reference", o.reference, "slow reference ray caster (rank 0 only)");
+  app.add_flag("--tet-clip", o.tet_clip, "clip rays against whole tets instead of ZSweep's face crossings");
   app.add_flag("--force", o.force, "replace existing outputs");
 }
 

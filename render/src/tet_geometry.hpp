@@ -43,4 +43,15 @@ bool clip_ray(const PreparedTet& tet, const Vec3& origin, const Vec3& direction,
 // Returns true when the pixel is finished (opaque).
 bool composite(const TransferFunction& tf, const Fragment* begin, const Fragment* end, double cutoff, PixelSum& pixel);
 
+// A meta-cell to read when the sweep reaches `near_depth`.
+struct SweepEvent {
+  std::int64_t id;
+  double near_depth;
+};
+
+// ZSweep proper over the given meta-cells (src/zsweep_faces.cpp).
+void sweep_faces(format::ContainerReader& reader, std::size_t field, const TransferFunction& tf, const View& view,
+                 const Tile& tile, const RenderOptions& options, const std::vector<SweepEvent>& events, Image& image,
+                 TileStats& stats);
+
 }  // namespace metacell::render::detail

@@ -27,10 +27,7 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
-struct Candidate {
-  std::int64_t id;
-  double near_depth;
-};
+using Candidate = detail::SweepEvent;
 
 // Conservative overlap test of a meta-cell's box with the tile; also its nearest depth.
 bool box_overlaps_tile(const format::Bounds& b, const View& view, const Tile& tile, double& near_depth) {
@@ -188,6 +185,7 @@ void render_tile(format::ContainerReader& reader, std::size_t field, const Trans
                  const Tile& tile, const RenderOptions& options, Image& image, TileStats& stats) {
   if (tile.x1 <= tile.x0 || tile.y1 <= tile.y0) return;
   const std::vector<Candidate> candidates = visible_candidates(reader, field, tf, view, tile, stats);
+  if (options.face_sweep) return detail::sweep_faces(reader, field, tf, view, tile, options, candidates, image, stats);
   TileBuffer buffer(view, tile);
   const std::array<int, 4> clip{tile.x0, tile.y0, tile.x1 - 1, tile.y1 - 1};
   std::vector<detail::PreparedTet> tets;

@@ -63,7 +63,9 @@ struct CellMesh {
   bool points_were_float64 = false;
 };
 
-// A conforming, positively oriented tetrahedral mesh with point fields.
+// A conforming, positively oriented tetrahedral mesh with point fields. Cells tangled in the input
+// (not star-shaped about any point, ConversionReport::nonstarshaped_cells) have their inverted tets
+// re-oriented, so there the tets overlap; the report says so.
 struct TetMesh {
   std::vector<std::array<double, 3>> points;
   std::vector<std::array<std::int64_t, 4>> tets;
@@ -85,6 +87,17 @@ struct ConversionReport {
   std::int64_t degenerate_tets_removed = 0;
   std::int64_t inverted_tets = 0;            // re-oriented
   std::int64_t points_out = 0;
+  // Unstructured hexahedra, wedges and pyramids whose cone split had a non-positive tet: they are
+  // coned from a Steiner point at their vertex centroid instead (same face triangulation).
+  std::int64_t nonconvex_cells = 0;
+  // Of those, cells not star-shaped about any point (folded faces): convert() keeps their signed
+  // split, negative tets included, since re-orienting them would overlap tets; notes say so.
+  std::int64_t nonstarshaped_cells = 0;
+  // Of the non-convex cells, those not star-shaped about their centroid but about some other
+  // point (found in the kernel of their boundary triangles), which is used as the Steiner point.
+  std::int64_t kernel_steiner_cells = 0;
+  std::int64_t tets_final = 0;               // in the returned mesh (after degenerates, refinement)
+  std::int64_t points_final = 0;             // in the returned mesh (after merging, refinement)
   std::string precision = "float32";
   std::string field;                         // chosen point field
   double field_min = 0, field_max = 0;

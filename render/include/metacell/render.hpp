@@ -149,6 +149,9 @@ ImageDifference compare_images(const Image& a, const Image& b);
 struct RenderOptions {
   int tiles_x = 16, tiles_y = 16;
   double opacity_cutoff = 0.999;  // a pixel stops at this accumulated opacity (1 = never)
+  // true: ZSweep proper, faces projected and crossings paired per pixel (src/zsweep_faces.cpp);
+  // false: rays clipped against whole tets in the same meta-cell sweep (src/zsweep.cpp).
+  bool face_sweep = true;
 };
 
 struct Tile {
