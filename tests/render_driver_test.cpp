@@ -162,7 +162,8 @@ TEST_F(RenderDriver, CompareSubcommand) {
   ASSERT_EQ(run(base() + " -o " + (kDir / "c2.png").string() + " --azimuth 30 --force").code, 0);
   ASSERT_EQ(run(render_cmd() + " " + (kDir / "synthetic10.hdf").string() + " -o " + (kDir / "c3.png").string() +
                 " --size 20x20 --force").code, 0);
-  const CommandResult same = run(metacell + " compare " + (kDir / "c1.png").string() + " " + (kDir / "np1.png").string() + " --json");
+  ASSERT_EQ(run(base() + " -o " + (kDir / "c1_again.png").string() + " --force", 2).code, 0);
+  const CommandResult same = run(metacell + " compare " + (kDir / "c1.png").string() + " " + (kDir / "c1_again.png").string() + " --json");
   ASSERT_EQ(same.code, 0) << same.err;
   const auto j = nlohmann::json::parse(same.out);
   EXPECT_EQ(j["psnr_db"], "inf");
