@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "metacell/converters.hpp"
+#include "test_files.hpp"
 
 namespace {
 
@@ -26,23 +27,11 @@ using Point = std::array<double, 3>;
 
 const fs::path kData = METACELL_SHARED_DATA;
 
-fs::path scratch(const std::string& name) {
-  const fs::path dir = fs::path(METACELL_BINARY_DIR) / "test-scratch" / "converters_core";
-  fs::create_directories(dir);
-  return dir / name;
-}
+fs::path scratch(const std::string& name) { return metacell::testing::scratch_dir("converters_core") / name; }
 
-std::string slurp(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+auto& slurp = metacell::testing::read_file;
 
-void spit(const fs::path& file, const std::string& bytes) {
-  std::ofstream out(file, std::ios::binary);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-}
+auto& spit = metacell::testing::write_file;
 
 double tet_volume(const TetMesh& m, const std::array<std::int64_t, 4>& t) {
   return metacell::signed_volume6(m.points[static_cast<std::size_t>(t[0])], m.points[static_cast<std::size_t>(t[1])],

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "metacell/converters.hpp"
+#include "test_files.hpp"
 
 namespace {
 
@@ -21,23 +22,11 @@ using metacell::TetMesh;
 
 const fs::path kData = METACELL_SHARED_DATA;
 
-fs::path scratch(const std::string& name) {
-  const fs::path dir = fs::path(METACELL_BINARY_DIR) / "test-scratch" / "converters_plot3d";
-  fs::create_directories(dir);
-  return dir / name;
-}
+fs::path scratch(const std::string& name) { return metacell::testing::scratch_dir("converters_plot3d") / name; }
 
-std::string slurp(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+auto& slurp = metacell::testing::read_file;
 
-void spit(const fs::path& file, const std::string& bytes) {
-  std::ofstream out(file, std::ios::binary);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-}
+auto& spit = metacell::testing::write_file;
 
 // ---- an independent reader of the NASA files' known layout: big-endian, whole, no markers ----
 std::int32_t be_int(const std::string& b, std::size_t at) {

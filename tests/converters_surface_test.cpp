@@ -17,6 +17,7 @@
 #include "../converters/src/readers.hpp"
 #include "../converters/src/surface_readers.hpp"
 #include "metacell/converters.hpp"
+#include "test_files.hpp"
 
 namespace {
 
@@ -30,16 +31,9 @@ using Triangle = std::array<int, 3>;
 
 const fs::path kData = METACELL_SHARED_DATA;
 
-fs::path scratch_dir() {
-  const fs::path dir = fs::path(METACELL_BINARY_DIR) / "test-scratch" / "converters_surface";
-  fs::create_directories(dir);
-  return dir;
-}
+fs::path scratch_dir() { return metacell::testing::scratch_dir("converters_surface"); }
 
-void write_bytes(const fs::path& file, const std::string& bytes) {
-  std::ofstream out(file, std::ios::binary);
-  out << bytes;
-}
+auto& write_bytes = metacell::testing::write_file;
 
 struct Surface {
   std::vector<Point> points;

@@ -19,6 +19,7 @@
 
 #include "../converters/src/readers.hpp"
 #include "metacell/converters.hpp"
+#include "test_files.hpp"
 
 namespace {
 
@@ -31,23 +32,11 @@ using Point = std::array<double, 3>;
 
 const fs::path kData = METACELL_SHARED_DATA;
 
-fs::path scratch_dir() {
-  const fs::path dir = fs::path(METACELL_BINARY_DIR) / "test-scratch" / "converters_unstructured";
-  fs::create_directories(dir);
-  return dir;
-}
+fs::path scratch_dir() { return metacell::testing::scratch_dir("converters_unstructured"); }
 
-void write_bytes(const fs::path& file, const std::string& bytes) {
-  std::ofstream out(file, std::ios::binary);
-  out << bytes;
-}
+auto& write_bytes = metacell::testing::write_file;
 
-std::string read_bytes(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+auto& read_bytes = metacell::testing::read_file;
 
 // --- independent volumes: divergence theorem over each cell's faces, quads split through their
 // smallest point id (the crack-free rule), so the value does not depend on the tetrahedralizer. ---

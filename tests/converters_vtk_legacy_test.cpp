@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "metacell/converters.hpp"
+#include "test_files.hpp"
 
 namespace {
 
@@ -21,16 +22,9 @@ using Point = std::array<double, 3>;
 
 const fs::path kData = METACELL_SHARED_DATA;
 
-fs::path scratch(const std::string& name) {
-  const fs::path dir = fs::path(METACELL_BINARY_DIR) / "test-scratch" / "converters_vtk_legacy";
-  fs::create_directories(dir);
-  return dir / name;
-}
+fs::path scratch(const std::string& name) { return metacell::testing::scratch_dir("converters_vtk_legacy") / name; }
 
-void spit(const fs::path& file, const std::string& bytes) {
-  std::ofstream out(file, std::ios::binary);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-}
+auto& spit = metacell::testing::write_file;
 
 double mesh_volume(const TetMesh& m) {
   double total = 0;
