@@ -222,18 +222,7 @@ CellMesh mesh_file(const fs::path& file, const ConvertOptions& options = {}) {
   return metacell::detail::mesh_surface(file, options, report);
 }
 
-void expect_input_error(const std::function<void()>& action, const fs::path& file, const std::vector<std::string>& fragments) {
-  try {
-    action();
-    ADD_FAILURE() << "no InputError for " << file;
-  } catch (const InputError& error) {
-    const std::string message = error.what();
-    EXPECT_NE(message.find(file.filename().string()), std::string::npos) << message;
-    for (const std::string& fragment : fragments) EXPECT_NE(message.find(fragment), std::string::npos) << "'" << fragment << "' not in: " << message;
-  } catch (const std::exception& other) {
-    ADD_FAILURE() << "wrong exception type for " << file << ": " << other.what();
-  }
-}
+using metacell::testing::expect_input_error;
 
 const metacell::PointField& only_field(const CellMesh& mesh) {
   EXPECT_EQ(mesh.point_fields.size(), 1u);

@@ -91,19 +91,7 @@ const metacell::PointField* find_field(const CellMesh& mesh, const std::string& 
   return nullptr;
 }
 
-// Expects an InputError whose message names the file and contains every given fragment.
-void expect_input_error(const std::function<void()>& action, const fs::path& file, const std::vector<std::string>& fragments) {
-  try {
-    action();
-    ADD_FAILURE() << "no InputError for " << file;
-  } catch (const InputError& error) {
-    const std::string message = error.what();
-    EXPECT_NE(message.find(file.filename().string()), std::string::npos) << message;
-    for (const std::string& fragment : fragments) EXPECT_NE(message.find(fragment), std::string::npos) << "'" << fragment << "' not in: " << message;
-  } catch (const std::exception& other) {
-    ADD_FAILURE() << "wrong exception type for " << file << ": " << other.what();
-  }
-}
+using metacell::testing::expect_input_error;
 
 void expect_same_cells(const CellMesh& a, const CellMesh& b) {
   EXPECT_EQ(a.points, b.points);

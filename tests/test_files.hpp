@@ -1,5 +1,13 @@
-// File helpers shared by the test programs: a scratch folder per test program, whole-file I/O.
+// Helpers shared by the test programs: a scratch folder per program, whole-file I/O, and the
+// check that bad input raises an InputError naming the file.
 #pragma once
+
+#include <gtest/gtest.h>
+
+#include <functional>
+#include <vector>
+
+#include "metacell/converters.hpp"
 
 #include <filesystem>
 #include <fstream>
@@ -24,6 +32,22 @@ inline std::string read_file(const std::filesystem::path& file) {
 inline void write_file(const std::filesystem::path& file, const std::string& bytes) {
   std::ofstream out(file, std::ios::binary);
   out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+}
+
+// Expects an InputError whose message names the file and contains every given fragment.
+inline void expect_input_error(const std::function<void()>& action, const std::filesystem::path& file,
+                               const std::vector<std::string>& fragments) {
+  try {
+    action();
+    ADD_FAILURE() << "no InputError for " << file;
+  } catch (const InputError& error) {
+    const std::string message = error.what();
+    EXPECT_NE(message.find(file.filename().string()), std::string::npos) << message;
+    for (const std::string& fragment : fragments)
+      EXPECT_NE(message.find(fragment), std::string::npos) << "'" << fragment << "' not in: " << message;
+  } catch (const std::exception& other) {
+    ADD_FAILURE() << "wrong exception type for " << file << ": " << other.what();
+  }
 }
 
 }  // namespace metacell::testing

@@ -102,4 +102,15 @@ bool composite(const TransferFunction& tf, const Fragment* begin, const Fragment
   return pixel.alpha >= cutoff;
 }
 
+void store_tile(const Tile& tile, const std::vector<PixelSum>& sums, Image& image) {
+  const auto width = static_cast<std::size_t>(tile.x1 - tile.x0);
+  for (int y = tile.y0; y < tile.y1; ++y)
+    for (int x = tile.x0; x < tile.x1; ++x) {
+      const PixelSum& p = sums[static_cast<std::size_t>(y - tile.y0) * width + static_cast<std::size_t>(x - tile.x0)];
+      float* out = &image.rgba[4 * (static_cast<std::size_t>(y) * static_cast<std::size_t>(image.width) + static_cast<std::size_t>(x))];
+      for (int c = 0; c < 3; ++c) out[c] = static_cast<float>(p.rgb[c]);
+      out[3] = static_cast<float>(p.alpha);
+    }
+}
+
 }  // namespace metacell::render::detail

@@ -41,6 +41,9 @@ bool clip_ray(const PreparedTet& tet, const Vec3& origin, const Vec3& direction,
 
 // Front-to-back compositing of sorted fragments until the opacity reaches `cutoff`.
 // Returns true when the pixel is finished (opaque).
+// Copies a tile's composited pixels (row-major within the tile) into the image.
+void store_tile(const Tile& tile, const std::vector<PixelSum>& sums, Image& image);
+
 bool composite(const TransferFunction& tf, const Fragment* begin, const Fragment* end, double cutoff, PixelSum& pixel);
 
 // A meta-cell to read when the sweep reaches `near_depth`.

@@ -150,15 +150,7 @@ class FaceBuffer {
     return true;
   }
 
-  void store(Image& image) const {
-    for (int y = tile_.y0; y < tile_.y1; ++y)
-      for (int x = tile_.x0; x < tile_.x1; ++x) {
-        const PixelSum& p = sums_[index(x, y)];
-        float* out = &image.rgba[4 * (static_cast<std::size_t>(y) * static_cast<std::size_t>(image.width) + static_cast<std::size_t>(x))];
-        for (int c = 0; c < 3; ++c) out[c] = static_cast<float>(p.rgb[c]);
-        out[3] = static_cast<float>(p.alpha);
-      }
-  }
+  void store(Image& image) const { detail::store_tile(tile_, sums_, image); }
 
  private:
   std::size_t index(int x, int y) const {
