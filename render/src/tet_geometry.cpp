@@ -2,6 +2,7 @@
 #include "tet_geometry.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 
@@ -111,6 +112,16 @@ void store_tile(const Tile& tile, const std::vector<PixelSum>& sums, Image& imag
       for (int c = 0; c < 3; ++c) out[c] = static_cast<float>(p.rgb[c]);
       out[3] = static_cast<float>(p.alpha);
     }
+}
+
+format::MetaCell read_counted(format::ContainerReader& reader, std::int64_t id, std::size_t field, TileStats& stats) {
+  const auto start = std::chrono::steady_clock::now();
+  const std::int64_t bytes_before = reader.stats().bytes_read;
+  format::MetaCell metacell = reader.read_metacell(id, {field});
+  ++stats.metacells_read;
+  stats.bytes_read += reader.stats().bytes_read - bytes_before;
+  stats.seconds_read += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return metacell;
 }
 
 }  // namespace metacell::render::detail

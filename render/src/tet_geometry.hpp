@@ -41,6 +41,9 @@ bool clip_ray(const PreparedTet& tet, const Vec3& origin, const Vec3& direction,
 
 // Front-to-back compositing of sorted fragments until the opacity reaches `cutoff`.
 // Returns true when the pixel is finished (opaque).
+// Reads one meta-cell's field for a tile, adding its bytes, count and seconds to the tile's stats.
+format::MetaCell read_counted(format::ContainerReader& reader, std::int64_t id, std::size_t field, TileStats& stats);
+
 // Copies a tile's composited pixels (row-major within the tile) into the image.
 void store_tile(const Tile& tile, const std::vector<PixelSum>& sums, Image& image);
 

@@ -189,12 +189,7 @@ void render_tile(format::ContainerReader& reader, std::size_t field, const Trans
       stats.terminated_early = true;
       break;
     }
-    start = Clock::now();
-    const std::int64_t bytes_before = reader.stats().bytes_read;
-    const format::MetaCell metacell = reader.read_metacell(c.id, {field});
-    ++stats.metacells_read;
-    stats.bytes_read += reader.stats().bytes_read - bytes_before;
-    stats.seconds_read += seconds_since(start);
+    const format::MetaCell metacell = detail::read_counted(reader, c.id, field, stats);
     start = Clock::now();
     detail::prepare_tets(metacell, view, clip, tets);
     stats.fragments += buffer.add_tets(tets);

@@ -268,12 +268,7 @@ void sweep_faces(format::ContainerReader& reader, std::size_t field, const Trans
       stats.terminated_early = true;
       break;
     }
-    start = Clock::now();
-    const std::int64_t bytes_before = reader.stats().bytes_read;
-    const format::MetaCell metacell = reader.read_metacell(e.id, {field});
-    ++stats.metacells_read;
-    stats.bytes_read += reader.stats().bytes_read - bytes_before;
-    stats.seconds_read += seconds_since(start);
+    const format::MetaCell metacell = detail::read_counted(reader, e.id, field, stats);
     start = Clock::now();
     stats.fragments += buffer.add_metacell(metacell, tf, options.opacity_cutoff, next_event, stats.compositing_passes);
     stats.seconds_project += seconds_since(start);
