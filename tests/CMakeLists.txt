@@ -25,6 +25,9 @@ foreach(src ${TEST_SOURCES})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${test_env}")
 endforeach()
 
+# The preprocessing test also checks internals (the external sort).
+target_include_directories(preprocess_test PRIVATE ${CMAKE_SOURCE_DIR}/preprocess/src)
+
 # Python tests against the real clients (h5py, VTK 9.1, h5dump): each tests/<name>_test.py.
 file(GLOB PY_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.py)
 foreach(py ${PY_TESTS})

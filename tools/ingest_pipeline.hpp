@@ -17,12 +17,22 @@ struct IngestOptions {
   preprocess::Options preprocess;
   format::WriteOptions write;
   std::string compression = "zstd";
+  std::int64_t memory_mb = 0;      // 0: a quarter of the physical memory
+  std::string partition = "kd";    // kd | morton
+  std::string metacell_size;       // cells ("32768") or bytes with a unit ("2MiB"); empty: the default
 };
 
 struct IngestResult {
   ConversionReport conversion;
   preprocess::Report partition;
+  format::StorageSummary storage;
   double seconds_convert = 0;
+  double seconds_refine = 0;
+  std::int64_t resident_vertex_bytes = 0;
+  std::int64_t peak_rss_bytes = 0;
+  std::int64_t memory_budget_bytes = 0;
+  std::int64_t metacell_cells = 0;  // the target used
+  std::int64_t stale_scratch_removed = 0;
 };
 
 IngestResult run_ingest(const IngestOptions& options);

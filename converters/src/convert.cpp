@@ -157,50 +157,58 @@ std::vector<double> average_tet_values_to_points(const TetMesh& mesh, const std:
   return values;
 }
 
+bool points_need_float64(const TetMesh& mesh) { return metacell::points_need_float64(mesh.points, tets_of(mesh.tets)); }
+
+}  // namespace detail
+
+namespace {
+
+double squared_distance(const std::array<double, 3>& a, const std::array<double, 3>& b) {
+  const double dx = a[0] - b[0], dy = a[1] - b[1], dz = a[2] - b[2];
+  return dx * dx + dy * dy + dz * dz;
+}
+
+std::array<double, 3> rounded_to_float(const std::array<double, 3>& p) {
+  return {static_cast<double>(static_cast<float>(p[0])), static_cast<double>(static_cast<float>(p[1])),
+          static_cast<double>(static_cast<float>(p[2]))};
+}
+
+}  // namespace
+
 // float32 is enough unless rounding the points to float would (a) flip or zero the sign of some
 // non-degenerate tet's volume, or (b) move some point by more than 1e-3 of the shortest edge
 // touching it (a visible distortion of the smallest cells, typical far from the origin).
-bool points_need_float64(const TetMesh& mesh) {
-  const std::size_t n = mesh.points.size();
-  std::vector<std::array<double, 3>> rounded(n);
-  std::vector<double> shift2(n);
-  for (std::size_t p = 0; p < n; ++p) {
-    double s2 = 0;
-    for (int k = 0; k < 3; ++k) {
-      rounded[p][static_cast<std::size_t>(k)] = static_cast<double>(static_cast<float>(mesh.points[p][static_cast<std::size_t>(k)]));
-      const double d = rounded[p][static_cast<std::size_t>(k)] - mesh.points[p][static_cast<std::size_t>(k)];
-      s2 += d * d;
-    }
-    shift2[p] = s2;
-  }
+bool points_need_float64(const std::vector<std::array<double, 3>>& points, const TetSource& tets) {
+  const std::size_t n = points.size();
   std::vector<double> shortest2(n, std::numeric_limits<double>::infinity());
-  for (const auto& tet : mesh.tets) {
-    const auto& P = mesh.points;
-    const auto i0 = static_cast<std::size_t>(tet[0]), i1 = static_cast<std::size_t>(tet[1]);
-    const auto i2 = static_cast<std::size_t>(tet[2]), i3 = static_cast<std::size_t>(tet[3]);
-    const double exact = signed_volume6(P[i0], P[i1], P[i2], P[i3]);
-    const double as_float = signed_volume6(rounded[i0], rounded[i1], rounded[i2], rounded[i3]);
-    if (exact != 0 && (as_float == 0 || std::signbit(as_float) != std::signbit(exact))) return true;
-    for (int u = 0; u < 4; ++u)
-      for (int v = u + 1; v < 4; ++v) {
-        const auto a = static_cast<std::size_t>(tet[static_cast<std::size_t>(u)]);
-        const auto b = static_cast<std::size_t>(tet[static_cast<std::size_t>(v)]);
-        double d2 = 0;
-        for (int k = 0; k < 3; ++k) {
-          const double d = P[a][static_cast<std::size_t>(k)] - P[b][static_cast<std::size_t>(k)];
-          d2 += d * d;
-        }
-        if (d2 == 0) continue;
-        shortest2[a] = std::min(shortest2[a], d2);
-        shortest2[b] = std::min(shortest2[b], d2);
+  bool sign_lost = false;
+  tets([&](TetBatch batch) {
+    for (const auto& tet : batch) {
+      std::array<std::array<double, 3>, 4> exact{}, rounded{};
+      for (std::size_t k = 0; k < 4; ++k) {
+        exact[k] = points[static_cast<std::size_t>(tet[k])];
+        rounded[k] = rounded_to_float(exact[k]);
       }
-  }
+      const double volume = signed_volume6(exact[0], exact[1], exact[2], exact[3]);
+      const double as_float = signed_volume6(rounded[0], rounded[1], rounded[2], rounded[3]);
+      if (volume != 0 && (as_float == 0 || std::signbit(as_float) != std::signbit(volume))) sign_lost = true;
+      for (std::size_t u = 0; u < 4; ++u)
+        for (std::size_t v = u + 1; v < 4; ++v) {
+          const double d2 = squared_distance(exact[u], exact[v]);
+          if (d2 == 0) continue;
+          auto& su = shortest2[static_cast<std::size_t>(tet[u])];
+          auto& sv = shortest2[static_cast<std::size_t>(tet[v])];
+          su = std::min(su, d2);
+          sv = std::min(sv, d2);
+        }
+    }
+  });
+  if (sign_lost) return true;
   for (std::size_t p = 0; p < n; ++p)
-    if (shift2[p] > 1e-6 * shortest2[p]) return true;  // (1e-3)^2
+    if (squared_distance(rounded_to_float(points[p]), points[p]) > 1e-6 * shortest2[p]) return true;  // (1e-3)^2
   return false;
 }
 
-}  // namespace detail
 
 CellMesh read_cells(const std::vector<std::filesystem::path>& inputs, const ConvertOptions& options,
                     ConversionReport& report) {

@@ -5,6 +5,7 @@
 // shortest diagonal into 4 tets. Midpoint field values are the mean of the edge's ends, so a
 // piecewise-linear field stays exactly the same function.
 #include <algorithm>
+#include <iterator>
 #include <stdexcept>
 
 #include "metacell/converters.hpp"
@@ -69,76 +70,117 @@ double distance2(const std::array<double, 3>& p, const std::array<double, 3>& q)
   return dx * dx + dy * dy + dz * dz;
 }
 
-using EdgeKey = std::pair<std::int64_t, std::int64_t>;
-
-EdgeKey edge_key(std::int64_t u, std::int64_t v) { return u < v ? EdgeKey{u, v} : EdgeKey{v, u}; }
-
-// All distinct edges, sorted: an edge's midpoint gets index points.size() + its rank.
-std::vector<EdgeKey> sorted_unique_edges(const TetMesh& mesh) {
-  std::vector<EdgeKey> edges;
-  edges.reserve(mesh.tets.size() * 6);
-  for (const auto& tet : mesh.tets)
-    for (const auto& e : kEdges) edges.push_back(edge_key(tet[static_cast<std::size_t>(e[0])], tet[static_cast<std::size_t>(e[1])]));
-  std::sort(edges.begin(), edges.end());
-  edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
-  return edges;
+// An edge as one 64-bit key (lower id in the high half), so the sorted distinct edges of a big
+// mesh cost 8 bytes each: the only memory refinement needs beyond the points themselves.
+std::uint64_t edge_key(std::int64_t u, std::int64_t v) {
+  if (u > v) std::swap(u, v);
+  return (static_cast<std::uint64_t>(u) << 32) | static_cast<std::uint64_t>(v);
 }
 
-TetMesh refine_once(const TetMesh& mesh) {
-  static const std::array<ChildSet, 3> templates = make_child_templates();
-  const std::vector<EdgeKey> edges = sorted_unique_edges(mesh);
-  const std::size_t old_points = mesh.points.size();
+void merge_into(std::vector<std::uint64_t>& sorted, std::vector<std::uint64_t>& batch) {
+  std::sort(batch.begin(), batch.end());
+  batch.erase(std::unique(batch.begin(), batch.end()), batch.end());
+  std::vector<std::uint64_t> merged;
+  merged.reserve(sorted.size() + batch.size());
+  std::set_union(sorted.begin(), sorted.end(), batch.begin(), batch.end(), std::back_inserter(merged));
+  sorted = std::move(merged);
+  batch.clear();
+}
 
-  TetMesh fine;
-  fine.points_need_float64 = mesh.points_need_float64;
-  fine.points = mesh.points;
-  fine.points.reserve(old_points + edges.size());
-  for (const auto& [u, v] : edges) {
-    const auto& p = mesh.points[static_cast<std::size_t>(u)];
-    const auto& q = mesh.points[static_cast<std::size_t>(v)];
-    fine.points.push_back({0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1]), 0.5 * (p[2] + q[2])});
-  }
-  for (const PointField& field : mesh.fields) {
-    PointField refined = field;
-    refined.values.reserve(old_points + edges.size());
-    for (const auto& [u, v] : edges)
-      refined.values.push_back(0.5 * (field.values[static_cast<std::size_t>(u)] + field.values[static_cast<std::size_t>(v)]));
-    fine.fields.push_back(std::move(refined));
-  }
+// All distinct edges, sorted: an edge's midpoint gets index points.size() + its rank. Collected
+// batch by batch so the 6 edges per tet never sit in memory all at once.
+std::vector<std::uint64_t> sorted_unique_edges(const TetSource& source) {
+  constexpr std::size_t kBatch = std::size_t{1} << 20;
+  std::vector<std::uint64_t> sorted, batch;
+  batch.reserve(kBatch + 6);
+  source([&](TetBatch tets) {
+    for (const auto& tet : tets) {
+      for (const auto& e : kEdges) batch.push_back(edge_key(tet[static_cast<std::size_t>(e[0])], tet[static_cast<std::size_t>(e[1])]));
+      if (batch.size() >= kBatch) merge_into(sorted, batch);
+    }
+  });
+  merge_into(sorted, batch);
+  return sorted;
+}
 
-  fine.tets.reserve(mesh.tets.size() * 8);
-  for (const auto& tet : mesh.tets) {
-    std::array<std::int64_t, 10> node{};
-    for (std::size_t k = 0; k < 4; ++k) node[k] = tet[k];
-    for (std::size_t e = 0; e < kEdges.size(); ++e) {
-      const EdgeKey key = edge_key(tet[static_cast<std::size_t>(kEdges[e][0])], tet[static_cast<std::size_t>(kEdges[e][1])]);
-      const auto it = std::lower_bound(edges.begin(), edges.end(), key);
-      node[4 + e] = static_cast<std::int64_t>(old_points) + (it - edges.begin());
-    }
-    // Shortest diagonal; ties go to the first in kDiagonals' order (deterministic).
-    std::size_t best = 0;
-    double best_length = 0;
-    for (std::size_t d = 0; d < kDiagonals.size(); ++d) {
-      const double length = distance2(fine.points[static_cast<std::size_t>(node[static_cast<std::size_t>(kDiagonals[d].a)])],
-                                      fine.points[static_cast<std::size_t>(node[static_cast<std::size_t>(kDiagonals[d].b)])]);
-      if (d == 0 || length < best_length) {
-        best = d;
-        best_length = length;
-      }
-    }
-    for (const Child& child : templates[best])
-      fine.tets.push_back({node[static_cast<std::size_t>(child[0])], node[static_cast<std::size_t>(child[1])],
-                           node[static_cast<std::size_t>(child[2])], node[static_cast<std::size_t>(child[3])]});
+void add_midpoints(TetMesh& vertices, const std::vector<std::uint64_t>& edges) {
+  const std::size_t old_points = vertices.points.size();
+  auto ends = [](std::uint64_t key) {
+    return std::pair{static_cast<std::size_t>(key >> 32), static_cast<std::size_t>(key & 0xffffffffu)};
+  };
+  vertices.points.reserve(old_points + edges.size());
+  for (std::uint64_t key : edges) {
+    const auto [u, v] = ends(key);
+    const auto p = vertices.points[u], q = vertices.points[v];
+    vertices.points.push_back({0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1]), 0.5 * (p[2] + q[2])});
   }
-  return fine;
+  for (PointField& field : vertices.fields) {
+    field.values.reserve(old_points + edges.size());
+    for (std::uint64_t key : edges) {
+      const auto [u, v] = ends(key);
+      field.values.push_back(0.5 * (field.values[u] + field.values[v]));
+    }
+  }
 }
 
 }  // namespace
 
+void refine_once_streamed(TetMesh& vertices, const TetSource& source, const TetSink& sink) {
+  static const std::array<ChildSet, 3> templates = make_child_templates();
+  if (vertices.points.size() >= (std::size_t{1} << 32))
+    throw std::invalid_argument("refine: meshes of 2^32 points or more are not supported");
+  const std::int64_t old_points = static_cast<std::int64_t>(vertices.points.size());
+  const std::vector<std::uint64_t> edges = sorted_unique_edges(source);
+  add_midpoints(vertices, edges);
+  const auto& points = vertices.points;
+
+  std::vector<std::array<std::int64_t, 4>> children;
+  source([&](TetBatch tets) {
+    children.clear();
+    children.reserve(tets.size() * 8);
+    for (const auto& tet : tets) {
+      std::array<std::int64_t, 10> node{};
+      for (std::size_t k = 0; k < 4; ++k) node[k] = tet[k];
+      for (std::size_t e = 0; e < kEdges.size(); ++e) {
+        const std::uint64_t key = edge_key(tet[static_cast<std::size_t>(kEdges[e][0])], tet[static_cast<std::size_t>(kEdges[e][1])]);
+        node[4 + e] = old_points + (std::lower_bound(edges.begin(), edges.end(), key) - edges.begin());
+      }
+      // Shortest diagonal; ties go to the first in kDiagonals' order (deterministic).
+      std::size_t best = 0;
+      double best_length = 0;
+      for (std::size_t d = 0; d < kDiagonals.size(); ++d) {
+        const double length = distance2(points[static_cast<std::size_t>(node[static_cast<std::size_t>(kDiagonals[d].a)])],
+                                        points[static_cast<std::size_t>(node[static_cast<std::size_t>(kDiagonals[d].b)])]);
+        if (d == 0 || length < best_length) {
+          best = d;
+          best_length = length;
+        }
+      }
+      for (const Child& child : templates[best])
+        children.push_back({node[static_cast<std::size_t>(child[0])], node[static_cast<std::size_t>(child[1])],
+                            node[static_cast<std::size_t>(child[2])], node[static_cast<std::size_t>(child[3])]});
+    }
+    sink(children);
+  });
+}
+
+TetSource tets_of(const std::vector<std::array<std::int64_t, 4>>& tets) {
+  return [&tets](const TetSink& sink) {
+    constexpr std::size_t kBatch = 1 << 16;
+    for (std::size_t first = 0; first < tets.size(); first += kBatch)
+      sink(TetBatch(tets.data() + first, std::min(kBatch, tets.size() - first)));
+  };
+}
+
 TetMesh refine(const TetMesh& mesh, int passes) {
   if (passes < 0) throw std::invalid_argument("refine: negative number of passes");
   TetMesh result = mesh;
-  for (int pass = 0; pass < passes; ++pass) result = refine_once(result);
+  for (int pass = 0; pass < passes; ++pass) {
+    std::vector<std::array<std::int64_t, 4>> fine;
+    fine.reserve(result.tets.size() * 8);
+    refine_once_streamed(result, tets_of(result.tets), [&](TetBatch children) { fine.insert(fine.end(), children.begin(), children.end()); });
+    result.tets = std::move(fine);
+  }
   return result;
 }
 

@@ -10,6 +10,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <ctime>
 #include <limits>
@@ -161,8 +162,7 @@ void write_records(hid_t file, const std::string& path, hid_t type, const std::v
   if (!records.empty()) check(H5Dwrite(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, records.data()), "cannot write " + path);
 }
 
-std::string utc_now() {
-  const std::time_t t = std::time(nullptr);
+std::string utc_text(std::time_t t) {
   std::tm tm{};
   gmtime_r(&t, &tm);
   char buf[32];
@@ -170,9 +170,22 @@ std::string utc_now() {
   return buf;
 }
 
+// SOURCE_DATE_EPOCH (reproducible-builds.org) fixes the time, so identical inputs give identical bytes.
+std::string creation_time() {
+  const char* epoch = std::getenv("SOURCE_DATE_EPOCH");
+  if (!epoch || !*epoch) return utc_text(std::time(nullptr));
+  char* end = nullptr;
+  const long long seconds = std::strtoll(epoch, &end, 10);
+  if (*end != '\0' || seconds < 0) return utc_text(std::time(nullptr));
+  return utc_text(static_cast<std::time_t>(seconds));
+}
+
 std::filesystem::path temporary_name(const std::filesystem::path& path) {
   static std::atomic<int> counter{0};
-  auto name = "." + path.filename().string() + ".tmp." + std::to_string(getpid()) + "." + std::to_string(counter++);
+  // Host and pid in the name let a later run remove what a killed one left (spec §7).
+  char host[256] = {};
+  if (gethostname(host, sizeof host - 1) != 0) std::snprintf(host, sizeof host, "host");
+  auto name = "." + path.filename().string() + ".tmp." + host + "." + std::to_string(getpid()) + "." + std::to_string(counter++);
   return path.parent_path() / name;
 }
 
@@ -486,7 +499,7 @@ void ContainerWriter::finish(const Provenance& provenance, std::int64_t distinct
     h5::write_attr_str(prov, "Options", provenance.options);
     h5::write_attr_str(prov, "ToolVersion", provenance.tool_version);
     h5::write_attr_fixed_str(prov, "CreationTime",
-                             provenance.creation_time.empty() ? utc_now() : provenance.creation_time, 32);
+                             provenance.creation_time.empty() ? creation_time() : provenance.creation_time, 32);
   }
 
   check(H5Fflush(file, H5F_SCOPE_GLOBAL), where + ": cannot flush (disk full?)");

@@ -1,9 +1,13 @@
-// In-memory preprocessing: k-d groups -> voted meta-cells -> container with BBIO trees.
+// Out-of-core preprocessing (spec §9): partition the vertices (in memory), vote every tet into a
+// meta-cell while streaming, external-sort the voted tets by meta-cell, then two sequential
+// passes over the sorted tets: one finds the faces no tet of the same meta-cell shares (the only
+// candidates for the mesh boundary), one writes the meta-cells with their boundary-face flags.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <numeric>
 
+#include "external_sort.hpp"
 #include "kd_partition.hpp"
 #include "metacell/preprocess.hpp"
 
@@ -11,117 +15,280 @@ namespace metacell::preprocess {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+using Tet = std::array<std::int64_t, 4>;
+using Face = std::array<std::uint32_t, 3>;
 
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+struct VotedTet {
+  std::uint32_t group;
+  std::array<std::uint32_t, 4> v;
+};
+struct ByGroup {
+  bool operator()(const VotedTet& a, const VotedTet& b) const { return a.group < b.group; }
+};
+using VotedSorter = ExternalSorter<VotedTet, ByGroup>;
+
+// Calls fn(group, tets) once per meta-cell, in group order, from the sorted voted tets.
+void for_each_metacell(VotedSorter& sorter, const std::function<void(std::uint32_t, const std::vector<Tet>&)>& fn) {
+  std::vector<Tet> tets;
+  std::uint32_t current = 0;
+  sorter.for_each([&](const VotedTet& r) {
+    if (!tets.empty() && r.group != current) {
+      fn(current, tets);
+      tets.clear();
+    }
+    current = r.group;
+    tets.push_back({r.v[0], r.v[1], r.v[2], r.v[3]});
+  });
+  if (!tets.empty()) fn(current, tets);
 }
 
-// One meta-cell from the tets voted into it: local points are its tets' vertices in global-id order.
-format::MetaCell make_metacell(const TetMesh& mesh, const std::vector<std::int64_t>& tet_ids,
-                               const std::vector<std::uint8_t>& boundary) {
-  format::MetaCell m;
-  std::vector<std::int64_t> gids;
-  gids.reserve(tet_ids.size() * 4);
-  for (auto t : tet_ids)
-    for (auto v : mesh.tets[static_cast<std::size_t>(t)]) gids.push_back(v);
-  std::sort(gids.begin(), gids.end());
-  gids.erase(std::unique(gids.begin(), gids.end()), gids.end());
-  m.global_ids = gids;
-  m.points.reserve(gids.size());
-  for (auto g : gids) m.points.push_back(mesh.points[static_cast<std::size_t>(g)]);
-  m.fields.resize(mesh.fields.size());
-  for (std::size_t f = 0; f < mesh.fields.size(); ++f) {
-    m.fields[f].reserve(gids.size());
-    for (auto g : gids) m.fields[f].push_back(mesh.fields[f].values[static_cast<std::size_t>(g)]);
-  }
-  m.cells.reserve(tet_ids.size());
-  for (auto t : tet_ids) {
-    std::array<std::int32_t, 4> c{};
-    for (int k = 0; k < 4; ++k) {
-      const auto g = mesh.tets[static_cast<std::size_t>(t)][k];
-      c[k] = static_cast<std::int32_t>(std::lower_bound(gids.begin(), gids.end(), g) - gids.begin());
+struct LocalFace {
+  Face key;
+  std::uint32_t tet;
+  std::uint8_t slot;  // the face is opposite vertex `slot`
+};
+
+// Faces of a meta-cell's tets, sorted by vertex triple; `once` marks the ones no other tet of the
+// meta-cell shares.
+std::vector<LocalFace> unmatched_faces(const std::vector<Tet>& tets) {
+  std::vector<LocalFace> faces;
+  faces.reserve(tets.size() * 4);
+  for (std::size_t t = 0; t < tets.size(); ++t)
+    for (std::uint8_t f = 0; f < 4; ++f) {
+      Face key{};
+      for (std::size_t k = 0, n = 0; k < 4; ++k)
+        if (k != f) key[n++] = static_cast<std::uint32_t>(tets[t][k]);
+      std::sort(key.begin(), key.end());
+      faces.push_back({key, static_cast<std::uint32_t>(t), f});
     }
-    m.cells.push_back(c);
-    m.boundary_faces.push_back(boundary[static_cast<std::size_t>(t)]);
+  std::sort(faces.begin(), faces.end(), [](const LocalFace& a, const LocalFace& b) { return a.key < b.key; });
+  std::vector<LocalFace> once;
+  for (std::size_t i = 0; i < faces.size();) {
+    std::size_t j = i + 1;
+    while (j < faces.size() && faces[j].key == faces[i].key) ++j;
+    if (j - i == 1) once.push_back(faces[i]);
+    i = j;
   }
+  return once;
+}
+
+std::vector<std::int64_t> sorted_vertex_ids(const std::vector<Tet>& tets) {
+  std::vector<std::int64_t> ids;
+  ids.reserve(tets.size() * 4);
+  for (const auto& t : tets) ids.insert(ids.end(), t.begin(), t.end());
+  std::sort(ids.begin(), ids.end());
+  ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+  return ids;
+}
+
+struct FaceOrder {
+  bool operator()(const Face& a, const Face& b) const { return a < b; }
+};
+using FaceSorter = ExternalSorter<Face, FaceOrder>;
+
+// Faces seen exactly once over all meta-cells' unmatched faces: the mesh boundary.
+std::vector<Face> faces_seen_once(FaceSorter& candidates) {
+  std::vector<Face> once;
+  Face previous{};
+  std::int64_t run = 0;
+  candidates.for_each([&](const Face& f) {
+    if (run > 0 && f == previous) {
+      ++run;
+      return;
+    }
+    if (run == 1) once.push_back(previous);
+    previous = f;
+    run = 1;
+  });
+  if (run == 1) once.push_back(previous);
+  return once;
+}
+
+// Global ids are the used points renumbered 0..Nd-1 in input order (spec I8); `original` maps
+// them back (empty when every point is used).
+format::MetaCell make_metacell(const TetMesh& vertices, const std::vector<std::uint32_t>& original, const std::vector<Tet>& tets,
+                               const std::vector<Face>& boundary) {
+  format::MetaCell m;
+  m.global_ids = sorted_vertex_ids(tets);
+  const auto& gids = m.global_ids;
+  std::vector<std::size_t> source(gids.size());
+  for (std::size_t i = 0; i < gids.size(); ++i) source[i] = original.empty() ? static_cast<std::size_t>(gids[i]) : original[static_cast<std::size_t>(gids[i])];
+  m.points.reserve(gids.size());
+  for (auto p : source) m.points.push_back(vertices.points[p]);
+  m.fields.resize(vertices.fields.size());
+  for (std::size_t f = 0; f < vertices.fields.size(); ++f) {
+    m.fields[f].reserve(gids.size());
+    for (auto p : source) m.fields[f].push_back(vertices.fields[f].values[p]);
+  }
+  m.cells.reserve(tets.size());
+  for (const auto& t : tets) {
+    std::array<std::int32_t, 4> c{};
+    for (std::size_t k = 0; k < 4; ++k) c[k] = static_cast<std::int32_t>(std::lower_bound(gids.begin(), gids.end(), t[k]) - gids.begin());
+    m.cells.push_back(c);
+  }
+  m.boundary_faces.assign(tets.size(), 0);
+  for (const LocalFace& f : unmatched_faces(tets))
+    if (std::binary_search(boundary.begin(), boundary.end(), f.key)) m.boundary_faces[f.tet] |= static_cast<std::uint8_t>(1u << f.slot);
   return m;
 }
 
-std::int64_t distinct_vertices(const TetMesh& mesh, const std::vector<std::int64_t>& tet_ids) {
-  std::vector<std::int64_t> v;
-  v.reserve(tet_ids.size() * 4);
-  for (auto t : tet_ids) v.insert(v.end(), mesh.tets[static_cast<std::size_t>(t)].begin(), mesh.tets[static_cast<std::size_t>(t)].end());
-  std::sort(v.begin(), v.end());
-  return std::unique(v.begin(), v.end()) - v.begin();
+struct Scan {
+  std::int64_t tets = 0;
+  std::vector<char> used;
+  Spacing spacing;  // for the k-d split's axis choice
+};
+
+void widen_spacing(const TetMesh& vertices, const Tet& t, Spacing& spacing) {
+  for (std::size_t u = 0; u < 4; ++u)
+    for (std::size_t v = u + 1; v < 4; ++v) {
+      const auto& p = vertices.points[static_cast<std::size_t>(t[u])];
+      const auto& q = vertices.points[static_cast<std::size_t>(t[v])];
+      auto& hu = spacing[static_cast<std::size_t>(t[u])];
+      auto& hv = spacing[static_cast<std::size_t>(t[v])];
+      for (std::size_t a = 0; a < 3; ++a) {
+        const auto d = static_cast<float>(std::abs(p[a] - q[a]));
+        hu[a] = std::max(hu[a], d);
+        hv[a] = std::max(hv[a], d);
+      }
+    }
+}
+
+// First pass: counts the tets, checks their ids, marks the points they use and measures the
+// local cell size at every point (k-d partition only).
+Scan scan_tets(const TetMesh& vertices, const TetSource& tets, bool with_spacing) {
+  Scan scan;
+  scan.used.assign(vertices.points.size(), 0);
+  if (with_spacing) scan.spacing.assign(vertices.points.size(), {0.0f, 0.0f, 0.0f});
+  const auto n = static_cast<std::int64_t>(vertices.points.size());
+  tets([&](TetBatch batch) {
+    for (const auto& t : batch)
+      for (auto v : t) {
+        if (v < 0 || v >= n) throw std::invalid_argument("tet " + std::to_string(scan.tets) + ": vertex index " + std::to_string(v) + " out of range");
+        scan.used[static_cast<std::size_t>(v)] = 1;
+      }
+    if (with_spacing)
+      for (const auto& t : batch) widen_spacing(vertices, t, scan.spacing);
+    scan.tets += static_cast<std::int64_t>(batch.size());
+  });
+  return scan;
+}
+
+void progress(const Options& options, const char* phase, double fraction) {
+  if (options.progress) options.progress(phase, fraction);
 }
 
 }  // namespace
 
-Report write_container(const TetMesh& mesh, const std::filesystem::path& out, const Options& options,
+Report write_container(const TetMesh& vertices, const TetSource& tets, const std::filesystem::path& out, const Options& options,
                        const format::WriteOptions& write_options, const format::Provenance& provenance) {
   const auto t0 = Clock::now();
-  if (mesh.tets.empty()) throw format::FormatError(out.string() + ": the mesh has no tetrahedra");
   if (options.metacell_cells < 1) throw std::invalid_argument("metacell size must be at least one cell");
-  for (const auto& f : mesh.fields)
-    if (f.values.size() != mesh.points.size())
-      throw std::invalid_argument("field " + f.name + " does not have one value per point");
+  if (vertices.points.size() >= (std::size_t{1} << 32)) throw std::invalid_argument("meshes of 2^32 points or more are not supported");
+  for (const auto& f : vertices.fields)
+    if (f.values.size() != vertices.points.size()) throw std::invalid_argument("field " + f.name + " does not have one value per point");
+  ScratchDir scratch(options.scratch_dir.empty() ? out.parent_path() : options.scratch_dir);
 
-  std::vector<char> used(mesh.points.size(), 0);
-  for (const auto& t : mesh.tets)
-    for (auto v : t) {
-      if (v < 0 || static_cast<std::size_t>(v) >= mesh.points.size())
-        throw std::invalid_argument("tet vertex index out of range");
-      used[static_cast<std::size_t>(v)] = 1;
+  Scan scan = scan_tets(vertices, tets, options.partition == Partition::kd);
+  if (scan.tets == 0) throw format::FormatError(out.string() + ": the mesh has no tetrahedra");
+  const auto distinct = static_cast<std::int64_t>(std::count(scan.used.begin(), scan.used.end(), 1));
+  const auto groups = static_cast<std::int32_t>((scan.tets + options.metacell_cells - 1) / options.metacell_cells);
+  const auto group = options.partition == Partition::morton ? morton_partition(vertices.points, scan.used, groups)
+                                                            : kd_partition(vertices.points, scan.used, groups, scan.spacing);
+  Spacing().swap(scan.spacing);
+  std::vector<std::uint32_t> compact, original;  // old -> new and new -> old ids, when some point is unused
+  if (distinct < static_cast<std::int64_t>(vertices.points.size())) {
+    compact.assign(vertices.points.size(), 0);
+    original.reserve(static_cast<std::size_t>(distinct));
+    for (std::size_t p = 0; p < scan.used.size(); ++p)
+      if (scan.used[p]) {
+        compact[p] = static_cast<std::uint32_t>(original.size());
+        original.push_back(static_cast<std::uint32_t>(p));
+      }
+  }
+  std::vector<char>().swap(scan.used);
+  progress(options, "partition", 0.5);
+
+  Report report;
+  const auto sort_memory = static_cast<std::size_t>(std::max<std::int64_t>(options.memory_bytes, 2 << 20));
+  VotedSorter sorter(scratch, "voted", sort_memory / 2);
+  std::int64_t voted = 0;
+  tets([&](TetBatch batch) {
+    for (const auto& t : batch) {
+      VotedTet r{static_cast<std::uint32_t>(vote(t, group)), {}};
+      for (std::size_t k = 0; k < 4; ++k) r.v[k] = compact.empty() ? static_cast<std::uint32_t>(t[k]) : compact[static_cast<std::size_t>(t[k])];
+      sorter.push(r);
     }
-  const auto distinct = static_cast<std::int64_t>(std::count(used.begin(), used.end(), 1));
-  const auto ntets = static_cast<std::int64_t>(mesh.tets.size());
-  const auto groups = static_cast<std::int32_t>((ntets + options.metacell_cells - 1) / options.metacell_cells);
+    voted += static_cast<std::int64_t>(batch.size());
+    progress(options, "partition", 0.5 + 0.5 * static_cast<double>(voted) / static_cast<double>(scan.tets));
+  });
+  std::vector<std::uint32_t>().swap(compact);
+  report.seconds_partition = seconds_since(t0);
 
-  const auto group = kd_partition(mesh.points, used, groups);
-  std::vector<std::vector<std::int64_t>> members(static_cast<std::size_t>(std::max(groups, 1)));
-  for (std::int64_t t = 0; t < ntets; ++t)
-    members[static_cast<std::size_t>(vote(mesh.tets[static_cast<std::size_t>(t)], group))].push_back(t);
-  members.erase(std::remove_if(members.begin(), members.end(), [](const auto& m) { return m.empty(); }),
-                members.end());
-  const auto boundary = boundary_faces(mesh.tets);
+  // Pass A: sizes, and the faces unmatched inside their meta-cell.
+  const auto t1 = Clock::now();
+  // The voted tets' merge and the face candidates share the sort budget.
+  FaceSorter candidates(scratch, "faces", sort_memory / 2);
+  std::int64_t metacells = 0, min_cells = scan.tets, max_cells = 0, min_points = static_cast<std::int64_t>(vertices.points.size());
+  for_each_metacell(sorter, [&](std::uint32_t own, const std::vector<Tet>& mc) {
+    ++metacells;
+    min_cells = std::min<std::int64_t>(min_cells, static_cast<std::int64_t>(mc.size()));
+    max_cells = std::max<std::int64_t>(max_cells, static_cast<std::int64_t>(mc.size()));
+    min_points = std::min<std::int64_t>(min_points, static_cast<std::int64_t>(sorted_vertex_ids(mc).size()));
+    for (const auto& t : mc) {
+      std::array<std::int32_t, 4> g{};
+      for (std::size_t k = 0; k < 4; ++k) g[k] = group[original.empty() ? static_cast<std::size_t>(t[k]) : original[static_cast<std::size_t>(t[k])]];
+      std::sort(g.begin(), g.end());
+      report.marked_duplicate_cells += std::unique(g.begin(), g.end()) - g.begin() - (std::count(g.begin(), g.end(), static_cast<std::int32_t>(own)) > 0 ? 1 : 0);
+    }
+    for (const LocalFace& f : unmatched_faces(mc)) {
+      candidates.push(f.key);
+      ++report.boundary_face_candidates;
+    }
+    progress(options, "faces", static_cast<double>(metacells) / std::max(groups, 1));
+  });
+  const std::vector<Face> boundary = faces_seen_once(candidates);
+  report.sort_runs = static_cast<std::int64_t>(sorter.runs() + candidates.runs());
+  report.seconds_faces = seconds_since(t1);
 
   // Chunks of at most half the smallest meta-cell: a slice then decompresses < 2x its own bytes.
-  std::int64_t min_cells = ntets, max_cells = 0, min_points = static_cast<std::int64_t>(mesh.points.size());
-  for (const auto& m : members) {
-    min_cells = std::min<std::int64_t>(min_cells, static_cast<std::int64_t>(m.size()));
-    max_cells = std::max<std::int64_t>(max_cells, static_cast<std::int64_t>(m.size()));
-    min_points = std::min(min_points, distinct_vertices(mesh, m));
-  }
   format::Schema schema;
-  schema.point_precision = mesh.points_need_float64 ? format::Precision::float64 : format::Precision::float32;
-  for (const auto& f : mesh.fields)
+  schema.point_precision = vertices.points_need_float64 ? format::Precision::float64 : format::Precision::float32;
+  for (const auto& f : vertices.fields)
     schema.fields.push_back({f.name, f.units, f.was_float64 ? format::Precision::float64 : format::Precision::float32});
   schema.chunk_cells = std::clamp<std::int64_t>(min_cells / 2, 64, 1 << 16);
   schema.chunk_points = std::clamp<std::int64_t>(min_points / 2, 64, 1 << 16);
 
-  Report report;
-  report.seconds_partition = seconds_since(t0);
-  const auto t1 = Clock::now();
+  // Pass B: the meta-cells, in group order.
+  const auto t2 = Clock::now();
   format::ContainerWriter writer(out, schema, write_options);
-  for (const auto& m : members) {
-    const auto metacell = make_metacell(mesh, m, boundary);
+  std::int64_t written = 0;
+  for_each_metacell(sorter, [&](std::uint32_t, const std::vector<Tet>& mc) {
+    const auto metacell = make_metacell(vertices, original, mc, boundary);
     report.stored_points += static_cast<std::int64_t>(metacell.points.size());
     writer.append(metacell);
-  }
-  for (std::size_t f = 0; f < mesh.fields.size(); ++f) {
+    progress(options, "write", static_cast<double>(++written) / static_cast<double>(metacells));
+  });
+  for (std::size_t f = 0; f < vertices.fields.size(); ++f) {
     std::vector<std::pair<double, double>> intervals;
     for (const auto& rec : writer.table()) intervals.emplace_back(rec.field_min[f], rec.field_max[f]);
     writer.set_index(f, build_bbio(intervals, options.bbio_nodes_per_block, options.bbio_entries_per_block));
   }
   writer.finish(provenance, distinct);
-  report.seconds_write = seconds_since(t1);
-  report.metacells = static_cast<std::int64_t>(members.size());
+  report.seconds_write = seconds_since(t2);
+  report.metacells = metacells;
   report.distinct_points = distinct;
-  report.cells = ntets;
+  report.cells = scan.tets;
   report.min_cells = min_cells;
   report.max_cells = max_cells;
   report.duplication_ratio = static_cast<double>(report.stored_points) / static_cast<double>(distinct);
   return report;
+}
+
+Report write_container(const TetMesh& mesh, const std::filesystem::path& out, const Options& options,
+                       const format::WriteOptions& write_options, const format::Provenance& provenance) {
+  return write_container(mesh, tets_of(mesh.tets), out, options, write_options, provenance);
 }
 
 }  // namespace metacell::preprocess

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -122,6 +123,13 @@ struct ConvertOptions {
   // TetGen surfaces
   double tetgen_quality = 0;     // radius-edge ratio bound; 0 = no quality meshing
   double tetgen_max_volume = 0;  // 0 = unbounded
+  // Surface repair, opt-in: "none" refuses an open, non-manifold or self-intersecting surface;
+  // "wrap" meshes its CGAL 3D alpha wrap instead (watertight, 2-manifold, intersection-free, enclosing
+  // the input at about wrap_offset). Both lengths are fractions of the input's bounding-box diagonal:
+  // wrap_alpha bounds the gaps and cavities the wrap does not enter (smaller = closer, more triangles).
+  std::string surface_repair = "none";
+  double wrap_alpha = 0.01;
+  double wrap_offset = 0.001;
   std::function<void(double)> progress;  // fraction done, for progress bars; may be empty
 };
 
@@ -141,6 +149,23 @@ TetMesh tetrahedralize(const CellMesh& cells, ConversionReport& report);
 void merge_coincident_points(TetMesh& mesh, ConversionReport& report);
 void orient_and_classify(TetMesh& mesh, ConversionReport& report);
 TetMesh refine(const TetMesh& mesh, int passes);
+
+// Streams of tets, for meshes whose tets do not fit in memory (the points and fields always do:
+// they are a fraction of the tets' size). A source calls the sink with consecutive batches and may
+// be replayed: each call delivers the same tets in the same order.
+using TetBatch = std::span<const std::array<std::int64_t, 4>>;
+using TetSink = std::function<void(TetBatch)>;
+using TetSource = std::function<void(const TetSink&)>;
+TetSource tets_of(const std::vector<std::array<std::int64_t, 4>>& tets);  // in-memory tets, by reference
+
+// One 1->8 refinement pass over streamed tets (the pass refine() applies): `vertices` (its points
+// and fields; its tets are not used) gains the edge midpoints, the children go to `sink` in
+// parent order. Memory beyond the points: 8 bytes per distinct edge. Reads `source` twice.
+void refine_once_streamed(TetMesh& vertices, const TetSource& source, const TetSink& sink);
+
+// Whether float32 coordinates would lose precision for this mesh (the rule behind
+// TetMesh::points_need_float64; see convert.cpp).
+bool points_need_float64(const std::vector<std::array<double, 3>>& points, const TetSource& tets);
 
 // Signed volume of tet (a, b, c, d) times 6.
 double signed_volume6(const std::array<double, 3>& a, const std::array<double, 3>& b,

@@ -206,6 +206,15 @@ class ContainerReader {
 // meta-cell's points: meta-cell 3, cell 12").
 std::string verify(const std::filesystem::path& path);
 
+// What a container's datasets hold uncompressed (raw) and occupy on disk (stored).
+struct StorageSummary {
+  std::int64_t raw_bytes = 0;
+  std::int64_t stored_bytes = 0;
+  std::int64_t file_bytes = 0;
+  std::int64_t datasets = 0;
+};
+StorageSummary storage_summary(const std::filesystem::path& path);
+
 // Registers the zstd filter (id 32015) with the HDF5 library of this process. Idempotent.
 void register_zstd_filter();
 
