@@ -43,8 +43,15 @@ std::vector<std::string> dot_entries(const fs::path& dir) {
   return names;
 }
 
+// One folder per test: ctest runs the tests of this program as concurrent processes.
+fs::path test_dir(const std::string& name) {
+  const fs::path dir = kDir / name;
+  fs::create_directories(dir);
+  return dir;
+}
+
 fs::path write(const TetMesh& mesh, const std::string& name, std::int64_t memory_bytes, std::int64_t cells = 700) {
-  const fs::path out = kDir / name;
+  const fs::path out = test_dir(name + ".d") / name;
   fs::remove(out);
   preprocess::Options options;
   options.metacell_cells = cells;
@@ -62,7 +69,7 @@ TEST(ExternalSort, StableAndEqualToInMemorySortWhateverTheBudget) {
   auto expected = records;
   std::stable_sort(expected.begin(), expected.end(), ByKey{});
   for (std::size_t memory : {std::size_t{1} << 14, std::size_t{1} << 16, std::size_t{64} << 20}) {
-    preprocess::ScratchDir scratch(kDir);
+    preprocess::ScratchDir scratch(test_dir("sort"));
     preprocess::ExternalSorter<Record, ByKey> sorter(scratch, "test", memory);
     for (const auto& r : records) sorter.push(r);
     for (int replay = 0; replay < 2; ++replay) {
@@ -74,7 +81,7 @@ TEST(ExternalSort, StableAndEqualToInMemorySortWhateverTheBudget) {
     if (memory < (std::size_t{1} << 20)) EXPECT_GT(sorter.runs(), 10u);
     else EXPECT_EQ(sorter.runs(), 0u);
   }
-  EXPECT_TRUE(dot_entries(kDir).empty());
+  EXPECT_TRUE(dot_entries(test_dir("sort")).empty());
 }
 
 TEST(OutOfCore, ContainerBytesDoNotDependOnTheBudget) {
@@ -83,7 +90,8 @@ TEST(OutOfCore, ContainerBytesDoNotDependOnTheBudget) {
   const auto large = write(mesh, "budget_large.hdf", std::int64_t{1} << 30);
   EXPECT_EQ(metacell::testing::read_file(small), metacell::testing::read_file(large));
   EXPECT_EQ(format::verify(small), "");
-  EXPECT_TRUE(dot_entries(kDir).empty()) << "scratch left behind";
+  EXPECT_TRUE(dot_entries(small.parent_path()).empty()) << "scratch left behind";
+  EXPECT_TRUE(dot_entries(large.parent_path()).empty()) << "scratch left behind";
 }
 
 TEST(OutOfCore, BoundaryFlagsEqualTheGlobalFaceCount) {
@@ -126,7 +134,7 @@ TEST(OutOfCore, StreamedRefinementEqualsInMemoryRefinement) {
   const TetMesh coarse = synthetic(6);
   const TetMesh expected = refine(coarse, 2);
   TetMesh vertices = coarse;
-  preprocess::ScratchDir scratch(kDir);
+  preprocess::ScratchDir scratch(test_dir("refine"));
   const auto file = preprocess::refine_out_of_core(vertices, tets_of(coarse.tets), 2, scratch);
   std::vector<std::array<std::int64_t, 4>> tets;
   file->source()([&](TetBatch batch) { tets.insert(tets.end(), batch.begin(), batch.end()); });

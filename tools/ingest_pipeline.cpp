@@ -92,26 +92,39 @@ IngestResult run_ingest(const IngestOptions& options) {
   if (output.has_parent_path() && output.parent_path() != scratch_parent && std::filesystem::is_directory(output.parent_path()))
     result.stale_scratch_removed += preprocess::remove_stale_scratch(output.parent_path());
 
-  // The base mesh is converted in memory; refinement, which makes the big meshes, streams.
+  // A streaming reader spills the tets to scratch as it reads; the others convert in memory.
+  // Refinement, which makes the big meshes, streams in both cases.
   const auto t0 = Clock::now();
   std::vector<std::filesystem::path> inputs(opt.inputs.begin(), opt.inputs.end());
   ConvertOptions base = opt.convert;
   base.refine = 0;
-  TetMesh mesh = convert(inputs, base, result.conversion);
+  preprocess::ScratchDir scratch(scratch_parent);
+  auto input_tets = std::make_unique<preprocess::TetFile>(scratch.file("input"));
+  TetMesh mesh;
+  TetSource tets;
+  if (auto streamed = convert_streamed(inputs, base, result.conversion, [&](TetBatch batch) { input_tets->append(batch); })) {
+    mesh = std::move(*streamed);
+    input_tets->close();
+    tets = input_tets->source();
+  } else {
+    input_tets.reset();
+    mesh = convert(inputs, base, result.conversion);
+    tets = tets_of(mesh.tets);
+  }
   result.seconds_convert = seconds_since(t0);
 
   const auto t1 = Clock::now();
-  preprocess::ScratchDir scratch(scratch_parent);
+  auto& c = result.conversion;
   std::unique_ptr<preprocess::TetFile> refined;
-  TetSource tets = tets_of(mesh.tets);
   if (opt.convert.refine > 0) {
     refined = preprocess::refine_out_of_core(mesh, tets, opt.convert.refine, scratch);
     std::vector<std::array<std::int64_t, 4>>().swap(mesh.tets);
+    input_tets.reset();
     tets = refined->source();
-    mesh.points_need_float64 = points_need_float64(mesh.points, tets);
-    auto& c = result.conversion;
     c.tets_final = refined->size();
-    c.points_final = c.points_out = static_cast<std::int64_t>(mesh.points.size());
+  }
+  if (refined || input_tets) {
+    mesh.points_need_float64 = points_need_float64(mesh.points, tets);
     c.precision = mesh.points_need_float64 ? "float64" : "float32";
   }
   result.seconds_refine = seconds_since(t1);
@@ -121,7 +134,7 @@ IngestResult run_ingest(const IngestOptions& options) {
   pre.partition = opt.partition == "morton" ? preprocess::Partition::morton : preprocess::Partition::kd;
   if (!opt.metacell_size.empty()) {
     const auto [size, bytes] = parse_metacell_size(opt.metacell_size);
-    const std::int64_t cells = refined ? refined->size() : static_cast<std::int64_t>(mesh.tets.size());
+    const std::int64_t cells = c.tets_final;
     pre.metacell_cells = bytes ? std::max<std::int64_t>(1, std::llround(static_cast<double>(size) / raw_bytes_per_cell(mesh, cells, mesh.points_need_float64)))
                                : size;
   }
@@ -131,6 +144,7 @@ IngestResult run_ingest(const IngestOptions& options) {
   pre.memory_bytes = std::max<std::int64_t>(result.memory_budget_bytes - result.resident_vertex_bytes, std::int64_t{8} << 20);
   result.metacell_cells = pre.metacell_cells;
   result.partition = preprocess::write_container(mesh, tets, opt.output, pre, opt.write, provenance_of(opt, result.conversion, pre.metacell_cells));
+  c.points_final = c.points_out = result.partition.distinct_points;
   result.storage = format::storage_summary(opt.output);
   result.peak_rss_bytes = preprocess::peak_rss_bytes();
   return result;

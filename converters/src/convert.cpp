@@ -79,6 +79,9 @@ std::string joined(const std::vector<std::string>& names) {
 void select_fields(CellMesh& cells, const std::vector<std::string>& wanted, const std::filesystem::path& file) {
   if (wanted.empty()) {
     cells.cell_fields.clear();
+    // A mesh that came from a container (e.g. written out again by VTK) carries its id array; it is
+    // rebuilt, not a field, and the container reserves the name.
+    std::erase_if(cells.point_fields, [](const PointField& f) { return f.name == "GlobalPointId"; });
     return;
   }
   std::vector<std::string> offered;
@@ -262,6 +265,51 @@ TetMesh convert(const std::vector<std::filesystem::path>& inputs, const ConvertO
   detail::fill_report(mesh, report);
   detail::report_progress(options, 1.0);
   return mesh;
+}
+
+std::optional<TetMesh> convert_streamed(const std::vector<std::filesystem::path>& inputs, const ConvertOptions& options,
+                                        ConversionReport& report, const TetSink& sink) {
+  if (inputs.size() != 1 || detail::lower_extension(inputs[0]) != ".vtu") return std::nullopt;
+  detail::require_readable(inputs[0]);
+  ConversionReport probe;
+  std::optional<detail::StreamedTets> streamed = detail::stream_vtu_tets(inputs[0], options, probe);
+  if (!streamed) return std::nullopt;
+  detail::select_fields(streamed->vertices, options.fields, inputs[0]);
+  if (!streamed->vertices.cell_fields.empty()) return std::nullopt;  // averaging cell fields needs the tets in memory
+  report = probe;
+
+  TetMesh vertices;
+  vertices.points = std::move(streamed->vertices.points);
+  vertices.fields = std::move(streamed->vertices.point_fields);
+  const std::vector<std::int64_t> representative = detail::coincident_representatives(vertices.points);
+  for (std::size_t p = 0; p < representative.size(); ++p)
+    if (representative[p] != static_cast<std::int64_t>(p)) ++report.merged_points;
+  if (report.merged_points > 0) detail::merge_field_values(vertices, representative, report);
+  detail::order_fields(vertices, options.fields);
+
+  std::vector<std::array<std::int64_t, 4>> kept;
+  streamed->source([&](TetBatch batch) {
+    kept.clear();
+    for (auto tet : batch) {
+      for (auto& v : tet) v = representative[static_cast<std::size_t>(v)];
+      if (detail::orient_one(vertices.points, tet, report)) kept.push_back(tet);
+    }
+    report.tets_out += static_cast<std::int64_t>(batch.size());
+    report.tets_final += static_cast<std::int64_t>(kept.size());
+    sink(kept);
+  });
+  if (report.tets_final == 0) throw InputError(inputs[0], "", "no 3-D cells to convert");
+  if (!vertices.fields.empty()) {
+    report.field = vertices.fields.front().name;
+    const auto [lo, hi] = std::minmax_element(vertices.fields.front().values.begin(), vertices.fields.front().values.end());
+    if (lo != vertices.fields.front().values.end()) {
+      report.field_min = *lo;
+      report.field_max = *hi;
+    }
+  }
+  report.notes.push_back(streamed->from_file ? "streamed: the connectivity was read from the file in chunks, never whole"
+                                             : "tets passed on one by one (inline arrays are held in the XML text)");
+  return vertices;
 }
 
 }  // namespace metacell

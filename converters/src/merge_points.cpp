@@ -3,10 +3,10 @@
 #include <numeric>
 #include <string>
 
-#include "metacell/converters.hpp"
+#include "pipeline.hpp"
 
 namespace metacell {
-namespace {
+namespace detail {
 
 // For every point, the lowest-index point with the same coordinates (itself when unique).
 // Coordinates compare by value, so +0.0 and -0.0 are one point; readers reject NaN.
@@ -56,6 +56,10 @@ void merge_field_values(TetMesh& mesh, const std::vector<std::int64_t>& represen
   }
 }
 
+}  // namespace detail
+
+namespace {
+
 // Keeps only points some tet uses, in their original relative order.
 void drop_unused_points(TetMesh& mesh) {
   std::vector<std::int64_t> new_index(mesh.points.size(), -1);
@@ -79,13 +83,13 @@ void drop_unused_points(TetMesh& mesh) {
 }  // namespace
 
 void merge_coincident_points(TetMesh& mesh, ConversionReport& report) {
-  const std::vector<std::int64_t> representative = coincident_representatives(mesh.points);
+  const std::vector<std::int64_t> representative = detail::coincident_representatives(mesh.points);
   std::int64_t merged = 0;
   for (std::size_t p = 0; p < representative.size(); ++p)
     if (representative[p] != static_cast<std::int64_t>(p)) ++merged;
   report.merged_points += merged;
   if (merged > 0) {
-    merge_field_values(mesh, representative, report);
+    detail::merge_field_values(mesh, representative, report);
     for (auto& tet : mesh.tets)
       for (std::int64_t& v : tet) v = representative[static_cast<std::size_t>(v)];
   }

@@ -24,6 +24,17 @@ TetMesh tetrahedralize_cells(const CellMesh& cells, ConversionReport& report,
 // be empty) as they are: flipping them would overlap the other tets of their cell.
 void orient_and_classify(TetMesh& mesh, ConversionReport& report, const std::vector<bool>& keeps_sign);
 
+// Per tet: removed (collapsed: a repeated vertex), kept as is (zero volume: |6V| <= 1e-14 L^3),
+// or re-oriented (inverted); orient_one() applies that to one tet and counts it in the report.
+enum class TetClass { positive, inverted, zero_volume, collapsed };
+TetClass classify_tet(const std::vector<std::array<double, 3>>& points, const std::array<std::int64_t, 4>& tet);
+bool orient_one(const std::vector<std::array<double, 3>>& points, std::array<std::int64_t, 4>& tet, ConversionReport& report);
+
+// For every point, the lowest-index point with the same coordinates; and the fields of merged
+// groups averaged (reported when members disagreed).
+std::vector<std::int64_t> coincident_representatives(const std::vector<std::array<double, 3>>& points);
+void merge_field_values(TetMesh& mesh, const std::vector<std::int64_t>& representative, ConversionReport& report);
+
 // Volume-weighted average of per-tet values at the points: each tet gives |volume| * value to its
 // four vertices. Points touched only by zero-volume tets get the plain mean of those tets' values.
 std::vector<double> average_tet_values_to_points(const TetMesh& mesh, const std::vector<double>& tet_values);

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -25,6 +26,17 @@ CellMesh read_synthetic(const std::string& spec, const ConvertOptions& options, 
 // VTK XML .vtu / .vts.
 CellMesh read_vtk_xml(const std::filesystem::path& file, const ConvertOptions& options,
                       ConversionReport& report);
+// A one-piece UnstructuredGrid .vtu whose cells are all tetrahedra: points and fields in memory,
+// the connectivity streamed from the file on every call of `source` (never held whole).
+// std::nullopt for any other .vtu, which read_vtk_xml() reads in memory.
+struct StreamedTets {
+  CellMesh vertices;  // points and fields; no cells
+  std::int64_t tets = 0;
+  TetSource source;
+  bool from_file = false;  // appended data, read in chunks; inline arrays sit in the XML text whole
+};
+std::optional<StreamedTets> stream_vtu_tets(const std::filesystem::path& file, const ConvertOptions& options,
+                                            ConversionReport& report);
 // Gmsh .msh.
 CellMesh read_gmsh(const std::filesystem::path& file, const ConvertOptions& options, ConversionReport& report);
 // TetGen .node + .ele.

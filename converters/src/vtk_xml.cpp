@@ -11,10 +11,14 @@
 
 #include <bit>
 #include <charconv>
+#include <functional>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <memory>
 #include <optional>
+#include <span>
+#include <type_traits>
 
 #include "field_expression.hpp"
 #include "reader_support.hpp"
@@ -238,6 +242,62 @@ class VtkXmlFile {
     fail(node, "unknown format '" + format + "'");
   }
 
+  // The same values delivered in consecutive chunks of at most `chunk` values, so an appended array
+  // never sits in memory whole (inline arrays are in the XML text already and come in one piece).
+  template <class T>
+  void read_array_chunked(const ArrayRequest& request, std::size_t chunk, const std::function<void(std::span<const T>)>& fn) {
+    const pugi::xml_node node = request.node;
+    if (std::string(node.attribute("format").as_string("ascii")) != "appended" || appended_encoding_ != "raw") {
+      const std::vector<T> values = read_array<T>(request);
+      for (std::size_t first = 0; first < values.size(); first += chunk)
+        fn(std::span<const T>(values.data() + first, std::min(chunk, values.size() - first)));
+      return;
+    }
+    const std::optional<NumberType> type = number_type(node.attribute("type").as_string());
+    if (!type) fail(node, "unsupported data type '" + std::string(node.attribute("type").as_string()) + "'");
+    if (node.attribute("NumberOfComponents").as_int(1) != request.components)
+      fail(node, "has " + std::to_string(node.attribute("NumberOfComponents").as_int(1)) + " components, expected " +
+                     std::to_string(request.components));
+    const auto count = static_cast<std::uint64_t>(request.tuples) * static_cast<std::uint64_t>(request.components);
+    RawFileSource source(file_, stream_, appended_position(node), file_size_);
+    const Payload payload = read_payload_header(node, count * type->size, source);
+    std::vector<unsigned char> pending, block;
+    auto emit = [&](bool last) {
+      const std::size_t whole = pending.size() / type->size;
+      if (whole == 0 || (!last && whole < chunk)) return;
+      std::vector<unsigned char> bytes(pending.begin(), pending.begin() + static_cast<std::ptrdiff_t>(whole * type->size));
+      pending.erase(pending.begin(), pending.begin() + static_cast<std::ptrdiff_t>(whole * type->size));
+      const std::vector<T> values = convert<T>(node, *type, bytes);
+      fn(values);
+    };
+    if (payload.compressed_sizes.empty() && compressor_.empty()) {
+      for (std::uint64_t done = 0; done < payload.bytes;) {
+        const std::uint64_t n = std::min<std::uint64_t>(chunk * type->size, payload.bytes - done);
+        pending.resize(static_cast<std::size_t>(n));
+        source.read(pending.data(), pending.size(), payload.name);
+        done += n;
+        emit(true);
+      }
+      return;
+    }
+    const std::size_t blocks = payload.compressed_sizes.size();
+    std::vector<unsigned char> compressed;
+    for (std::size_t b = 0; b < blocks; ++b) {
+      const std::string place = source.place();
+      compressed.resize(payload.compressed_sizes[b]);
+      source.read(compressed.data(), compressed.size(), payload.name + " block " + std::to_string(b));
+      const std::uint64_t want = b + 1 == blocks ? payload.last_block : payload.block_size;
+      block.resize(static_cast<std::size_t>(want));
+      uLongf produced = static_cast<uLongf>(want);
+      const int status = uncompress(block.data(), &produced, compressed.data(), static_cast<uLong>(compressed.size()));
+      if (status != Z_OK || produced != want)
+        throw InputError(file_, place, payload.name + " block " + std::to_string(b) + ": zlib cannot decompress it (" +
+                                           (status == Z_OK ? "wrong size" : zError(status)) + ")");
+      pending.insert(pending.end(), block.begin(), block.end());
+      emit(b + 1 == blocks);
+    }
+  }
+
  private:
   void load_xml();
   void parse_header();
@@ -263,6 +323,13 @@ class VtkXmlFile {
         fail(node, "ascii value " + std::to_string(values.size()) + " '" + std::string(token) + "' is not a number");
       if (values.size() == count) fail(node, "holds more than the " + std::to_string(count) + " values expected");
       if (!std::isfinite(value)) fail(node, "ascii value " + std::to_string(values.size()) + " is NaN or infinite");
+      if constexpr (std::is_integral_v<T>) {
+        // Integer arrays (connectivity, offsets, types): the cast of 2e25 to int64 is undefined.
+        const double limit = std::ldexp(1.0, std::numeric_limits<T>::digits);
+        if (!(value >= (std::is_signed_v<T> ? -limit : 0.0) && value < limit) || value != std::floor(value))
+          fail(node, "ascii value " + std::to_string(values.size()) + " '" + std::string(token) +
+                         "' is not an integer in the array's range");
+      }
       values.push_back(static_cast<T>(value));
       pos = end;
     }
@@ -388,11 +455,10 @@ class VtkXmlFile {
     return convert<T>(node, type, bytes);
   }
 
-  template <class T>
-  std::vector<T> read_appended(const pugi::xml_node& node, const NumberType& type, std::uint64_t count) {
+  // Where an appended array's bytes start in the file.
+  std::uint64_t appended_position(const pugi::xml_node& node) {
     if (!appended_start_) fail(node, "format=\"appended\" but the file has no <AppendedData>");
-    const pugi::xml_attribute offset_attribute = node.attribute("offset");
-    const std::string offset_text = offset_attribute.as_string();
+    const std::string offset_text = node.attribute("offset").as_string();
     std::uint64_t offset = 0;
     const auto [end, error] = std::from_chars(offset_text.data(), offset_text.data() + offset_text.size(), offset);
     if (offset_text.empty() || error != std::errc() || end != offset_text.data() + offset_text.size())
@@ -400,6 +466,12 @@ class VtkXmlFile {
     const std::uint64_t start = *appended_start_ + offset;
     if (offset >= file_size_ || start >= file_size_)
       fail(node, "appended offset " + offset_text + " lies beyond the end of the file");
+    return start;
+  }
+
+  template <class T>
+  std::vector<T> read_appended(const pugi::xml_node& node, const NumberType& type, std::uint64_t count) {
+    const std::uint64_t start = appended_position(node);
     if (appended_encoding_ == "raw") {
       RawFileSource source(file_, stream_, start, file_size_);
       return read_binary<T>(node, type, count, source);
@@ -428,11 +500,12 @@ void VtkXmlFile::load_xml() {
   std::error_code ec;
   file_size_ = fs::file_size(file_, ec);
   if (ec) throw InputError(file_, "open", "cannot get the file size");
-  constexpr std::size_t kChunk = 1 << 20;
+  // Up to 1 MiB at a time, no more than the file holds (small files are read without a big buffer).
+  const std::size_t kChunk = static_cast<std::size_t>(std::clamp<std::uintmax_t>(file_size_, 4096, 1 << 20));
   std::string chunk(kChunk, '\0');
   std::size_t found = std::string::npos;
   while (found == std::string::npos) {
-    stream_.read(chunk.data(), kChunk);
+    stream_.read(chunk.data(), static_cast<std::streamsize>(kChunk));
     const auto got = static_cast<std::size_t>(stream_.gcount());
     if (got == 0) break;
     const std::size_t search_from = xml_text_.size() > 16 ? xml_text_.size() - 16 : 0;
@@ -633,6 +706,63 @@ CellMesh read_vtk_xml(const std::filesystem::path& file, const ConvertOptions& o
   io::finish_cells(mesh, file, report);
   keep_requested_fields(mesh, options, file);
   return mesh;
+}
+
+
+std::optional<StreamedTets> stream_vtu_tets(const std::filesystem::path& file, const ConvertOptions& options,
+                                            ConversionReport& report) {
+  auto vtk = std::make_shared<VtkXmlFile>(file);
+  if (std::string(vtk->root().attribute("type").as_string()) != "UnstructuredGrid") return std::nullopt;
+  const pugi::xml_node grid = vtk->root().child("UnstructuredGrid");
+  const pugi::xml_node piece = grid.child("Piece");
+  if (!piece || piece.next_sibling("Piece")) return std::nullopt;  // several pieces: read in memory
+  const pugi::xml_node cells = piece.child("Cells");
+  if (!cells) return std::nullopt;
+  const std::int64_t point_count = count_attribute(*vtk, piece, "NumberOfPoints");
+  const std::int64_t cell_count = count_attribute(*vtk, piece, "NumberOfCells");
+  constexpr std::size_t kChunk = 1 << 16;
+  bool all_tets = true;
+  vtk->read_array_chunked<std::int64_t>({data_array(*vtk, cells, "types"), cell_count, 1}, kChunk, [&](std::span<const std::int64_t> types) {
+    for (auto t : types) all_tets = all_tets && t == kTetra;
+  });
+  std::int64_t expected = 4;
+  const pugi::xml_node offsets_node = data_array(*vtk, cells, "offsets");
+  vtk->read_array_chunked<std::int64_t>({offsets_node, cell_count, 1}, kChunk, [&](std::span<const std::int64_t> offsets) {
+    for (auto o : offsets) {
+      all_tets = all_tets && o == expected;
+      expected += 4;
+    }
+  });
+  if (!all_tets) return std::nullopt;
+
+  StreamedTets streamed;
+  append_points(*vtk, piece, point_count, streamed.vertices);
+  append_fields(*vtk, piece.child("PointData"), point_count, true, streamed.vertices.point_fields);
+  append_fields(*vtk, piece.child("CellData"), cell_count, true, streamed.vertices.cell_fields);
+  report.reader = "vtu";
+  report.points_in = point_count;
+  report.cells_in = cell_count;
+  report.cells_in_by_type["tetra"] = cell_count;
+  keep_requested_fields(streamed.vertices, options, file);
+  streamed.tets = cell_count;
+  const pugi::xml_node connectivity = data_array(*vtk, cells, "connectivity");
+  streamed.from_file = std::string(connectivity.attribute("format").as_string()) == "appended";
+  streamed.source = [vtk, connectivity, cell_count, point_count](const TetSink& sink) {
+    std::vector<std::array<std::int64_t, 4>> tets;
+    std::int64_t seen = 0;
+    vtk->read_array_chunked<std::int64_t>({connectivity, 4 * cell_count, 1}, 4 * kChunk, [&](std::span<const std::int64_t> ids) {
+      tets.resize(ids.size() / 4);
+      for (std::size_t k = 0; k < ids.size(); ++k) {
+        if (ids[k] < 0 || ids[k] >= point_count)
+          vtk->fail(connectivity, "connectivity entry " + std::to_string(seen + static_cast<std::int64_t>(k)) + " = " +
+                                      std::to_string(ids[k]) + " is out of range [0, " + std::to_string(point_count) + ")");
+        tets[k / 4][k % 4] = ids[k];
+      }
+      seen += static_cast<std::int64_t>(ids.size());
+      sink(tets);
+    });
+  };
+  return streamed;
 }
 
 }  // namespace metacell::detail

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <optional>
 #include <span>
 #include <stdexcept>
 #include <string>
@@ -166,6 +167,14 @@ void refine_once_streamed(TetMesh& vertices, const TetSource& source, const TetS
 // Whether float32 coordinates would lose precision for this mesh (the rule behind
 // TetMesh::points_need_float64; see convert.cpp).
 bool points_need_float64(const std::vector<std::array<double, 3>>& points, const TetSource& tets);
+
+// convert() for inputs a streaming reader handles — today a one-piece .vtu whose cells are all
+// tetrahedra, with no cell field requested: its tets go to `sink` as they are read, converted like
+// convert() does (coincident points merged, collapsed tets removed, inverted ones re-oriented).
+// Returns the points and fields (no tets; points no tet uses may remain). std::nullopt when the
+// input needs convert(). The report's points_final and precision are left to the caller.
+std::optional<TetMesh> convert_streamed(const std::vector<std::filesystem::path>& inputs, const ConvertOptions& options,
+                                        ConversionReport& report, const TetSink& sink);
 
 // Signed volume of tet (a, b, c, d) times 6.
 double signed_volume6(const std::array<double, 3>& a, const std::array<double, 3>& b,
