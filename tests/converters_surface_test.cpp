@@ -15,7 +15,9 @@
 #include <vector>
 
 #include "../converters/src/readers.hpp"
+#include "../converters/src/surface_geometry.hpp"
 #include "../converters/src/surface_readers.hpp"
+#include "../converters/src/surface_wrap.hpp"
 #include "metacell/converters.hpp"
 #include "test_files.hpp"
 
@@ -310,7 +312,8 @@ TEST(SurfaceMesh, OpenNonManifoldAndSelfIntersectingSurfacesAreClearErrors) {
   Surface open = cube();
   open.triangles.pop_back();
   write_bytes(dir / "open.stl", stl_ascii(open));
-  expect_input_error([&] { mesh_file(dir / "open.stl"); }, dir / "open.stl", {"not closed", "belong to one face", "(0, "});
+  expect_input_error([&] { mesh_file(dir / "open.stl"); }, dir / "open.stl",
+                     {"not closed", "belong to one face", "(0, ", "--surface-repair wrap"});
 
   // Two cubes sharing one edge: that edge has four faces.
   Surface pair = cube();
@@ -344,7 +347,118 @@ TEST(SurfaceMesh, SharedVaseMeshesAndCowIsRefusedAsTheyAre) {
   EXPECT_NEAR(tets_volume(mesh), expected, 1e-9 * expected);
 
   const fs::path cow = kData / "cow.obj";
-  expect_input_error([&] { mesh_file(cow); }, cow, {"surface triangles", "intersects itself", "crosses triangle"});
+  expect_input_error([&] { mesh_file(cow); }, cow, {"surface triangles", "intersects itself", "crosses triangle", "--surface-repair wrap"});
+}
+
+// ---------------------------------------------------------------------------------------------
+// Opt-in repair: CGAL's alpha wrap
+
+Surface as_triangles(const metacell::detail::PolygonSurface& surface) {
+  Surface out;
+  out.points = surface.points;
+  for (const auto& t : metacell::detail::triangulate_faces(surface))
+    out.triangles.push_back({static_cast<int>(t[0]), static_cast<int>(t[1]), static_cast<int>(t[2])});
+  return out;
+}
+
+// Generalized winding number of a closed surface about q (1 inside an outward surface, 0 outside):
+// the triangles' solid angles (Van Oosterom & Strackee) over 4 pi.
+double winding_number(const Surface& s, const Point& q) {
+  auto sub = [](const Point& a, const Point& b) { return Point{a[0] - b[0], a[1] - b[1], a[2] - b[2]}; };
+  auto dot = [](const Point& a, const Point& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; };
+  auto norm = [&](const Point& a) { return std::sqrt(dot(a, a)); };
+  double total = 0;
+  for (const Triangle& t : s.triangles) {
+    const Point a = sub(s.points[static_cast<std::size_t>(t[0])], q), b = sub(s.points[static_cast<std::size_t>(t[1])], q);
+    const Point c = sub(s.points[static_cast<std::size_t>(t[2])], q);
+    const Point bxc{b[1] * c[2] - b[2] * c[1], b[2] * c[0] - b[0] * c[2], b[0] * c[1] - b[1] * c[0]};
+    const double la = norm(a), lb = norm(b), lc = norm(c);
+    total += 2 * std::atan2(dot(a, bxc), la * lb * lc + dot(a, b) * lc + dot(a, c) * lb + dot(b, c) * la);
+  }
+  return total / (4 * M_PI);
+}
+
+// What the wrap promises (CGAL manual, 3D Alpha Wrapping): a closed, manifold, intersection-free
+// triangle surface, outward, whose vertices lie on the offset surface of the input and which
+// strictly encloses the input (every input vertex has winding number 1).
+void expect_valid_wrap(const metacell::detail::PolygonSurface& input, const metacell::detail::PolygonSurface& wrap,
+                       double offset, const fs::path& file) {
+  EXPECT_NO_THROW(metacell::detail::check_watertight(wrap, file));
+  for (const auto& face : wrap.faces) ASSERT_EQ(face.size(), 3u);
+  const Surface wrapped = as_triangles(wrap);
+  EXPECT_FALSE(metacell::detail::find_self_intersection(wrap.points, metacell::detail::triangulate_faces(wrap)));
+  EXPECT_GT(enclosed_volume(wrapped), 0);  // outward
+  const std::vector<double> distance =
+      metacell::detail::distance_to_surface(input.points, metacell::detail::triangulate_faces(input), wrap.points);
+  for (const double d : distance) ASSERT_NEAR(d, offset, 0.02 * offset);
+  for (const Point& p : input.points) ASSERT_NEAR(winding_number(wrapped, p), 1.0, 1e-6);
+}
+
+// cow.obj intersects itself: with --surface-repair wrap its alpha wrap is meshed, and the tets fill
+// exactly the wrap (volume by the divergence theorem, its triangles are the mesh boundary).
+TEST(SurfaceWrap, SelfIntersectingCowBecomesAWatertightWrapThatTetGenFills) {
+  const fs::path cow = kData / "cow.obj";
+  const metacell::detail::PolygonSurface input = metacell::detail::read_surface(cow);
+  ConvertOptions options;
+  options.surface_repair = "wrap";
+  const double diagonal = metacell::detail::bounding_box_diagonal(input);
+  const metacell::detail::PolygonSurface wrap = metacell::detail::alpha_wrap(input, options.wrap_alpha, options.wrap_offset);
+  EXPECT_GT(wrap.faces.size(), 100u);
+  expect_valid_wrap(input, wrap, options.wrap_offset * diagonal, cow);
+
+  ConversionReport report;
+  const metacell::TetMesh mesh = metacell::convert({cow}, options, report);
+  EXPECT_EQ(report.reader, "surface-obj+alpha-wrap+tetgen");
+  EXPECT_TRUE(std::any_of(report.notes.begin(), report.notes.end(), [&](const std::string& note) {
+    return note.find("alpha wrap") != std::string::npos && note.find(std::to_string(wrap.faces.size()) + " triangles") != std::string::npos;
+  }));
+  // The wrap is deterministic: the same triangles bound the tet mesh.
+  EXPECT_EQ(metacell::check_conformity(mesh), static_cast<std::int64_t>(wrap.faces.size()));
+  double volume = 0;
+  for (const auto& t : mesh.tets)
+    volume += metacell::signed_volume6(mesh.points[static_cast<std::size_t>(t[0])], mesh.points[static_cast<std::size_t>(t[1])],
+                                       mesh.points[static_cast<std::size_t>(t[2])], mesh.points[static_cast<std::size_t>(t[3])]) / 6;
+  const double expected = enclosed_volume(as_triangles(wrap));
+  EXPECT_NEAR(volume, expected, 1e-9 * expected);
+  // Without quality switches TetGen adds no point: every point is a wrap vertex, and "distance" is
+  // measured to the meshed surface (the wrap), so it is 0 on all of them.
+  EXPECT_EQ(mesh.points.size(), wrap.points.size());
+  ASSERT_EQ(mesh.fields.size(), 1u);
+  EXPECT_EQ(mesh.fields[0].name, "distance");
+  for (const double d : mesh.fields[0].values) ASSERT_LT(d, 1e-12 * diagonal);
+}
+
+// An open cube (one triangle missing) wrapped with an alpha larger than its hole: the wrap stays
+// outside, so it holds the unit cube and lies inside the cube's offset solid.
+TEST(SurfaceWrap, OpenCubeIsClosedByAWrapBetweenTheCubeAndItsOffset) {
+  Surface open = cube();
+  open.triangles.pop_back();
+  const fs::path file = scratch_dir() / "open_wrap.obj";
+  write_bytes(file, obj(open));
+  ConvertOptions options;
+  options.surface_repair = "wrap";
+  options.wrap_alpha = 0.5;
+  options.wrap_offset = 0.01;
+  const metacell::detail::PolygonSurface input = metacell::detail::read_surface(file);
+  const double d = options.wrap_offset * metacell::detail::bounding_box_diagonal(input);
+  expect_valid_wrap(input, metacell::detail::alpha_wrap(input, options.wrap_alpha, options.wrap_offset), d, file);
+  const double volume = tets_volume(mesh_file(file, options));
+  EXPECT_GT(volume, 1.0);
+  EXPECT_LT(volume, 1 + 6 * d + 3 * M_PI * d * d + 4 * M_PI / 3 * d * d * d);  // the offset solid's volume
+}
+
+TEST(SurfaceWrap, BadRepairOptionsAreRefused) {
+  const fs::path file = scratch_dir() / "wrap_options.off";
+  write_bytes(file, off(cube()));
+  ConvertOptions options;
+  options.surface_repair = "fill";
+  EXPECT_THROW(mesh_file(file, options), std::invalid_argument);
+  options.surface_repair = "wrap";
+  options.wrap_alpha = 0;
+  EXPECT_THROW(mesh_file(file, options), std::invalid_argument);
+  options.wrap_alpha = 0.1;
+  options.wrap_offset = -1;
+  EXPECT_THROW(mesh_file(file, options), std::invalid_argument);
 }
 
 TEST(SurfaceMesh, BadSurfaceFilesNameFileAndPlace) {

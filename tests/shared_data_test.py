@@ -1,7 +1,9 @@
 """Every dataset in ../shared/data through `metacell ingest`: the container passes `metacell verify` and
-VTK 9.1 reads the same counts; the two files that cannot become tetrahedra (blow.vtk holds only 2-D
-cells, cow.obj intersects itself) fail with a clear message, exit 1 and no file left. Bad copies of
-the real files (truncated, corrupted) fail the same way."""
+VTK 9.1 reads the same counts. cow.obj intersects itself: as it is it fails with a clear message naming
+the repair, with `--surface-repair wrap` its alpha wrap ingests. blow.vtk holds only 2-D cells (three
+open sheets, no closed surface): it fails with a clear message. Failures exit 1 and leave no file; bad
+copies of the real files (truncated, corrupted) fail the same way. Piped (not a terminal), stderr
+carries no progress bar: nothing at all on success, only the error line on failure."""
 import glob
 import json
 import os
@@ -19,10 +21,11 @@ GOOD = {
     "can": (["can.vtu"], [], None),
     "disk_out_ref": (["disk_out_ref.ex2"], [], None),
     "Vase": (["Vase.stl"], [], None),
+    "cow_wrap": (["cow.obj"], ["--surface-repair", "wrap"], None),
 }
 BAD = {
-    "blow": (["blow.vtk"], "no 3-D cells"),
-    "cow": (["cow.obj"], "intersects itself"),
+    "blow": (["blow.vtk"], ["no 3-D cells"]),
+    "cow": (["cow.obj"], ["intersects itself", "--surface-repair wrap"]),
 }
 
 
@@ -53,7 +56,11 @@ def main():
             c.check(proc.returncode == 0, f"{name} ingests: {proc.stderr[-400:]}")
             if proc.returncode != 0:
                 continue
+            c.check(proc.stderr == "", f"{name}: nothing on a piped stderr (no progress bar): {proc.stderr[:200]!r}")
             report = json.loads(proc.stdout)
+            if "--surface-repair" in extra:
+                c.check(report["reader"] == "surface-obj+alpha-wrap+tetgen", f"{name}: reader {report['reader']}")
+                c.check(any(n.startswith("alpha wrap (CGAL)") for n in report["notes"]), f"{name}: the wrap is reported")
             verify = metacell("verify", out, check=False)
             c.check(verify.returncode == 0 and "OK" in verify.stdout, f"{name} passes verify: {verify.stderr}")
             summary = info(out)
@@ -69,13 +76,16 @@ def main():
                         f"{name}: VTK range equals metacell info")
             c.check(report["metacells"] == summary["metacells"], f"{name}: report and container agree")
 
-        for name, (files, message) in BAD.items():
+        for name, (files, fragments) in BAD.items():
             folder = os.path.join(tmp, "bad-" + name)
             os.makedirs(folder)
             out = os.path.join(folder, name + ".hdf")
             proc = metacell("ingest", *[os.path.join(SHARED, f) for f in files], "-o", out, check=False)
             c.check(proc.returncode == 1, f"{name}: exit 1 (got {proc.returncode})")
-            c.check(files[0] in proc.stderr and message in proc.stderr, f"{name}: message names file and cause: {proc.stderr}")
+            c.check(files[0] in proc.stderr and all(f in proc.stderr for f in fragments),
+                    f"{name}: message names file and cause: {proc.stderr}")
+            c.check(proc.stderr.count("\n") == 1 and "\r" not in proc.stderr and "\033" not in proc.stderr,
+                    f"{name}: only the error line on a piped stderr: {proc.stderr!r}")
             c.check(leftovers(folder) == [], f"{name}: nothing left in the output folder: {leftovers(folder)}")
 
         # Damaged copies of real files: truncated at several offsets, and a corrupted header.

@@ -20,7 +20,8 @@ void add_ingest(CLI::App& app, int& exit_code) {
   cmd->add_option("--field", opt->convert.fields, "point field(s) to keep (default: all); for surfaces an expression in x,y,z or 'distance'");
   cmd->add_option("--refine", opt->convert.refine, "regular 1->8 refinement passes")->check(CLI::Range(0, 6));
   cmd->add_option("--metacell-size", opt->metacell_size,
-                  "target meta-cell size: cells (e.g. 32768) or raw bytes with a unit (e.g. 2MiB, 512KB)");
+                  "target meta-cell size: cells (e.g. 32768) or raw bytes with a unit (e.g. 2MiB, 512KB); "
+                  "default 163840 cells, fewer when that would give under 32 meta-cells (spec §9)");
   cmd->add_option("--compression", opt->compression, "zstd | deflate | none")->check(CLI::IsMember({"zstd", "deflate", "none"}));
   cmd->add_option("--level", opt->write.level, "compression level (zstd 1-22, deflate 1-9)")->check(CLI::Range(1, 22));
   cmd->add_option("--plot3d-format", opt->convert.plot3d_format, "auto | binary | fortran | ascii");

@@ -35,6 +35,8 @@ format::Provenance provenance_of(const IngestOptions& opt, const ConversionRepor
   return prov;
 }
 
+constexpr std::int64_t kDefaultMetacellCells = 163840;
+
 std::int64_t default_memory_bytes() {
   const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGE_SIZE);
   if (pages <= 0 || page <= 0) return std::int64_t{1} << 30;
@@ -132,7 +134,11 @@ IngestResult run_ingest(const IngestOptions& options) {
   preprocess::Options pre = opt.preprocess;
   pre.scratch_dir = scratch.path();
   pre.partition = opt.partition == "morton" ? preprocess::Partition::morton : preprocess::Partition::kd;
-  if (!opt.metacell_size.empty()) {
+  if (opt.metacell_size.empty()) {
+    // spec §9: 163840 cells, but at least 32 meta-cells (of >= 4096 cells) so small meshes still
+    // give the parallel drivers work to share.
+    pre.metacell_cells = std::min<std::int64_t>(kDefaultMetacellCells, std::max<std::int64_t>(4096, (c.tets_final + 31) / 32));
+  } else {
     const auto [size, bytes] = parse_metacell_size(opt.metacell_size);
     const std::int64_t cells = c.tets_final;
     pre.metacell_cells = bytes ? std::max<std::int64_t>(1, std::llround(static_cast<double>(size) / raw_bytes_per_cell(mesh, cells, mesh.points_need_float64)))

@@ -53,7 +53,9 @@ bool triangles_intersect(const std::vector<Triangle>& soup, const std::vector<st
       }
   if (shared == 0) return CGAL::do_intersect(soup[i], soup[j]);
   if (shared == 1) return meet_beyond_shared_vertex(soup[i], i_shared, soup[j], j_shared);
-  return false;  // edge neighbours (or duplicates, refused earlier as non-manifold)
+  // The same triangle twice (each of its edges then counts two faces, so the manifold check passes):
+  // TetGen 1.5.0 fails on it and crashes while unwinding.
+  return shared == 3;  // edge neighbours are fine (folded ones are not detected)
 }
 }  // namespace
 

@@ -1,11 +1,13 @@
 // surface_mesh.cpp — a closed triangle/polygon surface (STL, OBJ, PLY, OFF, .poly) meshed into
 // tetrahedra by TetGen, with a point field from an expression in x, y, z or the unsigned distance to
-// the input surface ("distance", the default).
+// the meshed surface ("distance", the default; with --surface-repair wrap the wrap, so it is 0 on the
+// mesh boundary either way).
 //
 // The surface is checked first — every edge used by exactly two faces, no two triangles crossing —
-// so bad input gets a message naming the edge or the triangles. The self-intersection test is ours
-// because Debian's TetGen 1.5.0 crashes while unwinding from its own self-intersection error; its
-// other failures (an int exit code thrown) become InputErrors here.
+// so bad input gets a message naming the edge or the triangles and the opt-in repair
+// (--surface-repair wrap: CGAL's alpha wrap, surface_wrap.cpp, which then replaces the surface). The
+// self-intersection test is ours because Debian's TetGen 1.5.0 crashes while unwinding from its own
+// self-intersection error; its other failures (an int exit code thrown) become InputErrors here.
 #include <tetgen.h>
 
 #include <memory>
@@ -16,6 +18,7 @@
 #include "readers.hpp"
 #include "surface_geometry.hpp"
 #include "surface_readers.hpp"
+#include "surface_wrap.hpp"
 
 namespace metacell::detail {
 namespace {
@@ -65,13 +68,16 @@ std::string triangle_text(const PolygonSurface& surface, const std::array<std::i
   return text.str();
 }
 
-void check_no_self_intersection(const PolygonSurface& surface, const fs::path& file) {
+// Ends the refusals of a surface the wrap could repair.
+const std::string kRepairHint = " (--surface-repair wrap meshes a watertight alpha wrap of it instead)";
+
+void check_no_self_intersection(const PolygonSurface& surface, const fs::path& file, const std::string& hint) {
   const std::vector<std::array<std::int64_t, 3>> triangles = triangulate_faces(surface);
   const auto crossing = find_self_intersection(surface.points, triangles);
   if (crossing)
     throw InputError(file, "surface triangles " + std::to_string(crossing->first) + " and " + std::to_string(crossing->second),
                      "the surface intersects itself: triangle " + triangle_text(surface, triangles[crossing->first]) +
-                         " crosses triangle " + triangle_text(surface, triangles[crossing->second]));
+                         " crosses triangle " + triangle_text(surface, triangles[crossing->second]) + hint);
 }
 
 std::string tetgen_switches(const ConvertOptions& options) {
@@ -92,6 +98,21 @@ std::string tetgen_failure(int code) {
     case 5: return "the surface has two nearly coincident facets";
     case 10: return "TetGen rejected the input surface as invalid";
     default: return "TetGen failed with exit code " + std::to_string(code);
+  }
+}
+
+// TetGen 1.5.0 asserts (aborts the process) on a point set with zero extent along an axis; a closed
+// surface lying in a plane (e.g. a doubly covered polygon) encloses no volume anyway.
+void require_extent(const PolygonSurface& surface, const fs::path& file) {
+  for (int axis = 0; axis < 3; ++axis) {
+    double lo = INFINITY, hi = -INFINITY;
+    for (const auto& p : surface.points) {
+      lo = std::min(lo, p[static_cast<std::size_t>(axis)]);
+      hi = std::max(hi, p[static_cast<std::size_t>(axis)]);
+    }
+    if (!(hi > lo))
+      throw InputError(file, "surface", std::string("the surface is flat (no extent in ") + "xyz"[axis] +
+                                            "): it encloses no volume");
   }
 }
 
@@ -117,15 +138,48 @@ PointField surface_field(const fs::path& file, const ConvertOptions& options, co
   return field;
 }
 
+std::string number_text(double value) {
+  std::ostringstream text;
+  text.precision(6);
+  text << value;
+  return text.str();
+}
+
+// The surface TetGen meshes: the input as it is (refused unless closed, manifold and free of
+// self-intersections), or with --surface-repair wrap its alpha wrap.
+PolygonSurface surface_to_mesh(const fs::path& file, const ConvertOptions& options, ConversionReport& report) {
+  PolygonSurface input = read_surface(file);
+  if (options.surface_repair == "none") {
+    check_watertight(input, file, kRepairHint);
+    check_no_self_intersection(input, file, kRepairHint);
+    return input;
+  }
+  if (options.surface_repair != "wrap")
+    throw std::invalid_argument("surface repair '" + options.surface_repair + "' is unknown (none | wrap)");
+  if (!(options.wrap_alpha > 0) || !(options.wrap_offset > 0))
+    throw std::invalid_argument("--wrap-alpha and --wrap-offset must be positive fractions of the bounding-box diagonal");
+  const double diagonal = bounding_box_diagonal(input);
+  if (!(diagonal > 0)) throw InputError(file, "surface", "the surface has no extent: nothing to wrap");
+  PolygonSurface wrap = alpha_wrap(input, options.wrap_alpha, options.wrap_offset);
+  report.notes.push_back("alpha wrap (CGAL): alpha " + number_text(options.wrap_alpha * diagonal) + " = " +
+                         number_text(options.wrap_alpha) + " x diagonal " + number_text(diagonal) + ", offset " +
+                         number_text(options.wrap_offset * diagonal) + ": " + std::to_string(input.points.size()) + " points, " +
+                         std::to_string(input.faces.size()) + " faces -> " + std::to_string(wrap.points.size()) + " points, " +
+                         std::to_string(wrap.faces.size()) + " triangles");
+  // The wrap guarantees both; checked anyway so a CGAL surprise cannot reach TetGen.
+  check_watertight(wrap, file);
+  check_no_self_intersection(wrap, file, "");
+  return wrap;
+}
+
 }  // namespace
 
 CellMesh mesh_surface(const std::filesystem::path& file, const ConvertOptions& options, ConversionReport& report) {
-  const PolygonSurface surface = read_surface(file);
-  check_watertight(surface, file);
-  check_no_self_intersection(surface, file);
   if (options.fields.size() > 1)
     throw InputError(file, "fields", "a surface input takes one field (an expression in x, y, z, or \"distance\")");
+  const PolygonSurface surface = surface_to_mesh(file, options, report);
 
+  require_extent(surface, file);
   tetgenio in, out;
   fill_tetgen_input(surface, in);
   run_tetgen(file, options, in, out);

@@ -436,6 +436,13 @@ PolygonSurface read_ply(const fs::path& file, std::string_view content) {
   surface.format = ascii ? "ply-ascii" : "ply-binary";
   PlyValues values(file, content, lines.offset(), ascii, swap);
   for (const PlyElement& element : elements) {
+    if (element.name != "vertex") continue;
+    for (const char* axis : {"x", "y", "z"})
+      if (std::none_of(element.properties.begin(), element.properties.end(),
+                       [&](const PlyProperty& p) { return !p.is_list && p.name == axis; }))
+        throw InputError(file, "PLY header", std::string("element vertex has no property ") + axis);
+  }
+  for (const PlyElement& element : elements) {
     std::size_t min_size = 0;
     for (const PlyProperty& p : element.properties) min_size += ascii ? 2 : (p.is_list ? p.count_type.size : p.type.size);
     io::check_count(file, values.place(), element.count, min_size, values.bytes_left(), "element " + element.name);
@@ -454,7 +461,11 @@ PolygonSurface read_ply(const fs::path& file, std::string_view content) {
         const bool is_indices = is_face && (property.name == "vertex_indices" || property.name == "vertex_index");
         for (int k = 0; k < static_cast<int>(n); ++k) {
           const double index = values.read(property.type, property.name);
-          if (is_indices) face.push_back(static_cast<std::int64_t>(index));
+          if (!is_indices) continue;
+          // Float index types: a value beyond int64 must not reach the cast (undefined behaviour).
+          if (!(std::abs(index) < 9e18) || index != std::floor(index))
+            throw InputError(file, values.place(), "vertex index " + std::to_string(index) + " is out of range or not whole");
+          face.push_back(static_cast<std::int64_t>(index));
         }
       }
       if (is_vertex) surface.points.push_back(p);
@@ -493,6 +504,19 @@ std::string point_text(const std::array<double, 3>& p) {
   return text.str();
 }
 
+// A polygon that passes through one point twice (after merging, e.g. A B A C) is not simple: TetGen
+// 1.5.0 crashes on it, and every edge of A B A C counts two faces, so the closed-surface check passes.
+void refuse_repeated_vertices(const PolygonSurface& surface, const fs::path& file) {
+  for (const std::vector<std::int64_t>& face : surface.faces) {
+    std::vector<std::int64_t> sorted = face;
+    std::sort(sorted.begin(), sorted.end());
+    const auto repeated = std::adjacent_find(sorted.begin(), sorted.end());
+    if (repeated != sorted.end())
+      throw InputError(file, "faces", "a face passes through the point " + point_text(surface.points[static_cast<std::size_t>(*repeated)]) +
+                                          " twice (after merging coincident points); faces must be simple polygons");
+  }
+}
+
 }  // namespace
 
 PolygonSurface read_surface(const std::filesystem::path& file) {
@@ -506,6 +530,7 @@ PolygonSurface read_surface(const std::filesystem::path& file) {
   else if (ext == ".poly") surface = read_poly(file, content);
   else throw InputError(file, "file name", "unknown surface format '" + ext + "' (.stl .obj .ply .off .poly)");
   merge_coincident(surface);
+  refuse_repeated_vertices(surface, file);
   if (surface.faces.empty()) throw InputError(file, "faces", "the surface has no (non-degenerate) faces");
   return surface;
 }
@@ -517,7 +542,7 @@ std::vector<std::array<std::int64_t, 3>> triangulate_faces(const PolygonSurface&
   return triangles;
 }
 
-void check_watertight(const PolygonSurface& surface, const std::filesystem::path& file) {
+void check_watertight(const PolygonSurface& surface, const std::filesystem::path& file, const std::string& hint) {
   std::map<std::pair<std::int64_t, std::int64_t>, int> uses;
   for (const std::vector<std::int64_t>& face : surface.faces)
     for (std::size_t k = 0; k < face.size(); ++k) {
@@ -534,10 +559,10 @@ void check_watertight(const PolygonSurface& surface, const std::filesystem::path
   }
   if (open > 0)
     throw InputError(file, "surface edges", "the surface is not closed: " + std::to_string(open) +
-                                                " edges belong to one face only, the first is " + first_open);
+                                                 " edges belong to one face only, the first is " + first_open + hint);
   if (non_manifold > 0)
     throw InputError(file, "surface edges", "the surface is not manifold: " + std::to_string(non_manifold) +
-                                                " edges belong to more than two faces, the first is " + first_non_manifold);
+                                                 " edges belong to more than two faces, the first is " + first_non_manifold + hint);
 }
 
 }  // namespace metacell::detail

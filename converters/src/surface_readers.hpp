@@ -25,7 +25,7 @@ PolygonSurface read_surface(const std::filesystem::path& file);
 std::vector<std::array<std::int64_t, 3>> triangulate_faces(const PolygonSurface& surface);
 
 // InputError unless every edge is used by exactly two faces: names the first open or non-manifold
-// edge by its end points' coordinates.
-void check_watertight(const PolygonSurface& surface, const std::filesystem::path& file);
+// edge by its end points' coordinates; hint (if any) ends the message.
+void check_watertight(const PolygonSurface& surface, const std::filesystem::path& file, const std::string& hint = "");
 
 }  // namespace metacell::detail

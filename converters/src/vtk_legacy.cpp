@@ -479,6 +479,18 @@ void finish_structured(LegacyStream& in, Dataset& d) {
         if (static_cast<std::int64_t>(d.axes[a].size()) != d.dims[a])
           throw InputError(in.file(), std::string(1, static_cast<char>('X' + a)) + "_COORDINATES",
                            std::to_string(d.axes[a].size()) + " coordinates for dimension " + std::to_string(d.dims[a]));
+    // These points cost the file nothing (a 60-byte STRUCTURED_POINTS header can claim 4e9), so they
+    // are built only for data arrays the file does hold, checked first.
+    if (d.mesh.point_fields.empty() && d.mesh.cell_fields.empty())
+      in.fail("DATASET " + d.type + " of " + std::to_string(n) + " points has no POINT_DATA or CELL_DATA arrays");
+    for (const PointField& f : d.mesh.point_fields)
+      if (static_cast<std::int64_t>(f.values.size()) != n)
+        throw InputError(in.file(), "POINT_DATA", "array " + f.name + " has " + std::to_string(f.values.size()) +
+                                                      " values for DIMENSIONS of " + std::to_string(n) + " points");
+    for (const CellField& f : d.mesh.cell_fields)
+      if (static_cast<std::int64_t>(f.values.size()) != structured_cell_count(d.dims))
+        throw InputError(in.file(), "CELL_DATA", "array " + f.name + " has " + std::to_string(f.values.size()) +
+                                                     " values for " + std::to_string(structured_cell_count(d.dims)) + " cells");
     build_structured_points(d);
   }
   StructuredBlock block;

@@ -1,5 +1,6 @@
 #include "hdf5_util.hpp"
 
+#include <algorithm>
 #include <cstring>
 
 namespace metacell::format::h5 {
@@ -166,8 +167,44 @@ std::vector<hsize_t> shape(hid_t dataset, const std::string& context) {
   return dims;
 }
 
+void require_stored_sizes(hid_t dataset, hsize_t first, hsize_t count, const std::string& context) {
+  Id dcpl(H5Dget_create_plist(dataset));
+  if (!dcpl.valid()) return;
+  const H5D_layout_t layout = H5Pget_layout(dcpl);
+  if (layout != H5D_COMPACT && (layout != H5D_CHUNKED || H5Pget_nfilters(dcpl) != 0)) return;
+  Id type = check(H5Dget_type(dataset), context + ": cannot get the datatype");
+  const hsize_t type_size = H5Tget_size(type);
+  const auto dims = shape(dataset, context);
+  if (layout == H5D_COMPACT) {
+    hsize_t bytes = type_size;
+    for (hsize_t d : dims) bytes *= d;
+    if (H5Dget_storage_size(dataset) < bytes)
+      throw FormatError(context + ": compact dataset stores fewer bytes than its shape needs (damaged file)");
+    return;
+  }
+  if (dims.empty() || dims.size() > 2 || count == 0) return;
+  hsize_t chunk[2] = {1, 1};
+  if (H5Pget_chunk(dcpl, static_cast<int>(dims.size()), chunk) != static_cast<int>(dims.size()) || chunk[0] == 0 || chunk[1] == 0)
+    throw FormatError(context + ": bad chunk shape (damaged file)");
+  const hsize_t cols = dims.size() == 2 ? dims[1] : 1;
+  const hsize_t chunk_bytes = chunk[0] * (dims.size() == 2 ? chunk[1] : 1) * type_size;
+  const hsize_t last = std::min(first + count, dims[0]);
+  for (hsize_t row = first - first % chunk[0]; row < last; row += chunk[0])
+    for (hsize_t col = 0; col < cols; col += chunk[1]) {
+      hsize_t offset[2] = {row, col};
+      unsigned mask = 0;
+      haddr_t address = HADDR_UNDEF;
+      hsize_t size = 0;
+      if (H5Dget_chunk_info_by_coord(dataset, offset, &mask, &address, &size) < 0 || address == HADDR_UNDEF) continue;
+      if (size != chunk_bytes)
+        throw FormatError(context + ": the chunk at row " + std::to_string(row) + " stores " + std::to_string(size) +
+                          " bytes, an unfiltered chunk holds " + std::to_string(chunk_bytes) + " (damaged file)");
+    }
+}
+
 void read_rows(hid_t dataset, hid_t mem_type, hsize_t first, hsize_t count, void* out, hid_t dxpl,
                const std::string& context) {
+  require_stored_sizes(dataset, first, count, context);
   const auto dims = shape(dataset, context);
   if (dims.empty() || dims.size() > 2) throw FormatError(context + ": expected a 1-D or 2-D dataset");
   if (first + count > dims[0])

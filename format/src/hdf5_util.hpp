@@ -62,6 +62,11 @@ bool has_attr(hid_t obj, const char* name);
 // Dataset shape (all dimensions).
 std::vector<hsize_t> shape(hid_t dataset, const std::string& context);
 
+// HDF5 1.10.8 trusts the stored sizes of compact data and of unfiltered chunks: in a damaged file
+// where they hold fewer bytes than the shape (chunk) needs, H5Dread copies past the end of its own
+// buffer. Checked here, for the chunks rows [first, first+count) touch, before reading.
+void require_stored_sizes(hid_t dataset, hsize_t first, hsize_t count, const std::string& context);
+
 // Reads rows [first, first+count) of a 1-D or 2-D dataset (all columns) converted to mem_type.
 // An empty selection (count = 0) still takes part in a collective transfer.
 void read_rows(hid_t dataset, hid_t mem_type, hsize_t first, hsize_t count, void* out, hid_t dxpl,

@@ -47,6 +47,20 @@ std::vector<T> read_column(hid_t file, const std::string& path, hid_t mem_type, 
   return v;
 }
 
+// Rows [first, first + count) of a dataset with `cols` columns (1 = a 1-D dataset), checked before
+// anything is allocated for them: h5::read_rows sizes its memory space from the file's own shape, so
+// a damaged shape (an extra column, a row count past the end) must never meet a smaller buffer.
+void require_rows(hid_t dataset, hsize_t first, hsize_t count, hsize_t cols, const std::string& ctx) {
+  const auto dims = h5::shape(dataset, ctx);
+  const hsize_t file_cols = dims.size() == 2 ? dims[1] : 1;
+  if (dims.empty() || dims.size() > 2 || file_cols != cols)
+    throw FormatError(ctx + ": expected " + (cols == 1 ? std::string("a 1-D dataset") : std::to_string(cols) + " columns") +
+                      ", the file's shape differs");
+  if (first > dims[0] || count > dims[0] - first)
+    throw FormatError(ctx + ": rows " + std::to_string(first) + " + " + std::to_string(count) + " lie past the end (" +
+                      std::to_string(dims[0]) + " rows)");
+}
+
 }  // namespace
 
 struct ContainerReader::Impl {
@@ -65,6 +79,34 @@ struct ContainerReader::Impl {
   std::vector<Id> bbio_nodes, bbio_entries;
   std::vector<std::int64_t> nodes_per_block, entries_per_block, node_count, entry_count;
   std::map<hid_t, std::vector<std::int64_t>> chunk_bytes;  // stored bytes per chunk, lazily
+
+  template <class T>
+  T first_value(const std::vector<T>& values, const std::string& what) const {
+    if (values.empty()) throw FormatError(where + ": " + what + " holds no value");
+    return values.front();
+  }
+
+  // Every table row must name slices inside the datasets, so that reading a meta-cell never
+  // allocates for rows the file does not have (a damaged count of 10^12 is refused here).
+  void check_table() const {
+    const auto rows = [&](hid_t ds, const std::string& name) { return first_value(h5::shape(ds, where + ": " + name), name + " shape"); };
+    const hsize_t points_rows = rows(points, layout::kPoints);
+    const hsize_t cell_rows = std::min(rows(boundary, layout::kBoundaryFaces), rows(connectivity, layout::kConnectivity) / 4);
+    for (std::size_t i = 0; i < table.size(); ++i) {
+      const MetaCellRecord& r = table[i];
+      const bool ok = r.point_offset >= 0 && r.point_count >= 0 && r.cell_offset >= 0 && r.cell_count >= 0 &&
+                      static_cast<hsize_t>(r.point_count) <= points_rows &&
+                      static_cast<hsize_t>(r.point_offset) <= points_rows - static_cast<hsize_t>(r.point_count) &&
+                      static_cast<hsize_t>(r.cell_count) <= cell_rows &&
+                      static_cast<hsize_t>(r.cell_offset) <= cell_rows - static_cast<hsize_t>(r.cell_count);
+      if (!ok)
+        throw FormatError(where + ": " + layout::kTable + ": meta-cell " + std::to_string(i) + " (points " +
+                          std::to_string(r.point_offset) + " + " + std::to_string(r.point_count) + ", cells " +
+                          std::to_string(r.cell_offset) + " + " + std::to_string(r.cell_count) +
+                          ") lies outside the datasets (" + std::to_string(points_rows) + " points, " +
+                          std::to_string(cell_rows) + " cells)");
+    }
+  }
 
   Id open_dataset(const std::string& p) {
     if (!h5::exists(file, p)) throw FormatError(where + ": " + p + " is missing");
@@ -123,19 +165,20 @@ struct ContainerReader::Impl {
       const std::string g = layout::field_group(name);
       Id grp = check(H5Gopen2(file, g.c_str(), H5P_DEFAULT), where + ": " + g + " is missing");
       fi.units = h5::read_attr_str(grp, "Units", where + ": " + g);
-      fi.min = h5::read_attr_f64(grp, "Min", where + ": " + g).at(0);
-      fi.max = h5::read_attr_f64(grp, "Max", where + ": " + g).at(0);
-      nodes_per_block.push_back(h5::read_attr_i64(grp, "NodesPerBlock", where + ": " + g).at(0));
-      entries_per_block.push_back(h5::read_attr_i64(grp, "EntriesPerBlock", where + ": " + g).at(0));
+      fi.min = first_value(h5::read_attr_f64(grp, "Min", where + ": " + g), g + " Min");
+      fi.max = first_value(h5::read_attr_f64(grp, "Max", where + ": " + g), g + " Max");
+      nodes_per_block.push_back(first_value(h5::read_attr_i64(grp, "NodesPerBlock", where + ": " + g), g + " NodesPerBlock"));
+      entries_per_block.push_back(first_value(h5::read_attr_i64(grp, "EntriesPerBlock", where + ": " + g), g + " EntriesPerBlock"));
       if (nodes_per_block.back() < 1 || entries_per_block.back() < 1)
         throw FormatError(where + ": " + g + " block sizes must be positive");
       bbio_nodes.push_back(open_dataset(g + "/BBIONodes"));
       bbio_entries.push_back(open_dataset(g + "/BBIOEntries"));
-      node_count.push_back(static_cast<std::int64_t>(h5::shape(bbio_nodes.back(), g).at(0)));
-      entry_count.push_back(static_cast<std::int64_t>(h5::shape(bbio_entries.back(), g).at(0)));
+      node_count.push_back(static_cast<std::int64_t>(first_value(h5::shape(bbio_nodes.back(), g), g + "/BBIONodes shape")));
+      entry_count.push_back(static_cast<std::int64_t>(first_value(h5::shape(bbio_entries.back(), g), g + "/BBIOEntries shape")));
       info.fields.push_back(std::move(fi));
     }
     read_table();
+    check_table();
   }
 
   void read_table() {
@@ -194,6 +237,7 @@ struct ContainerReader::Impl {
   template <class T>
   void read_slice(hid_t dataset, hid_t mem_type, hsize_t first, hsize_t count, hsize_t cols, std::vector<T>& out,
                   const std::string& name, bool selected) {
+    require_rows(dataset, first, selected ? count : 0, cols, where + ": " + name);
     out.resize(static_cast<std::size_t>(selected ? count * cols : 0));
     h5::read_rows(dataset, mem_type, first, selected ? count : 0, out.data(), dxpl, where + ": " + name);
     if (!selected) return;
@@ -281,6 +325,8 @@ BBIOTree ContainerReader::read_index(std::size_t field) {
   BBIOTree t;
   t.nodes_per_block = r.nodes_per_block[field];
   t.entries_per_block = r.entries_per_block[field];
+  require_rows(r.bbio_nodes[field], 0, static_cast<hsize_t>(r.node_count[field]), 1, r.where + ": BBIONodes");
+  require_rows(r.bbio_entries[field], 0, static_cast<hsize_t>(r.entry_count[field]), 1, r.where + ": BBIOEntries");
   t.nodes.resize(static_cast<std::size_t>(r.node_count[field]));
   t.entries.resize(static_cast<std::size_t>(r.entry_count[field]));
   Id nt = layout::bbio_node_type(), et = layout::bbio_entry_type();
@@ -306,6 +352,7 @@ std::vector<std::int64_t> ContainerReader::stab(std::size_t field, double value)
     auto it = node_blocks.find(b);
     if (it == node_blocks.end()) {
       const std::int64_t first = b * npb, count = std::min(npb, nn - first);
+      require_rows(r.bbio_nodes[field], static_cast<hsize_t>(first), static_cast<hsize_t>(count), 1, ctx);
       std::vector<BBIONode> blk(static_cast<std::size_t>(count));
       h5::read_rows(r.bbio_nodes[field], nt, first, count, blk.data(), H5P_DEFAULT, ctx);
       ++r.stats.bbio_blocks_read;
@@ -320,6 +367,7 @@ std::vector<std::int64_t> ContainerReader::stab(std::size_t field, double value)
     auto it = entry_blocks.find(b);
     if (it == entry_blocks.end()) {
       const std::int64_t first = b * epb, count = std::min(epb, ne - first);
+      require_rows(r.bbio_entries[field], static_cast<hsize_t>(first), static_cast<hsize_t>(count), 1, ctx);
       std::vector<BBIOEntry> blk(static_cast<std::size_t>(count));
       h5::read_rows(r.bbio_entries[field], et, first, count, blk.data(), H5P_DEFAULT, ctx);
       ++r.stats.bbio_blocks_read;

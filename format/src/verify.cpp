@@ -40,6 +40,7 @@ std::vector<T> read_all(hid_t file, const std::string& path, hid_t mem_type) {
   for (auto d : dims) n *= d;
   std::vector<T> v(n);
   try {
+    h5::require_stored_sizes(ds, 0, dims.empty() ? 1 : dims[0], path);
     if (n) check(H5Dread(ds, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), path);
   } catch (const FormatError&) {
     fail("I13", "data unreadable (corrupt chunk or checksum mismatch): " + path);
@@ -198,12 +199,17 @@ std::string verify_file(const std::filesystem::path& path) {
       BBIOTree tree;
       tree.nodes_per_block = npb;
       tree.entries_per_block = epb;
-      tree.nodes.resize(dataset_shape(file, g + "/BBIONodes").at(0));
-      tree.entries.resize(dataset_shape(file, g + "/BBIOEntries").at(0));
+      // 1-D only: H5S_ALL reads every element the file's shape has into these buffers.
+      const auto node_shape = dataset_shape(file, g + "/BBIONodes"), entry_shape = dataset_shape(file, g + "/BBIOEntries");
+      expect(node_shape.size() == 1 && entry_shape.size() == 1, "I11", "BBIO datasets of " + name + " are not 1-D");
+      tree.nodes.resize(node_shape[0]);
+      tree.entries.resize(entry_shape[0]);
       {
         Id nt = layout::bbio_node_type(), et = layout::bbio_entry_type();
         Id nds(H5Dopen2(file, (g + "/BBIONodes").c_str(), H5P_DEFAULT));
         Id eds(H5Dopen2(file, (g + "/BBIOEntries").c_str(), H5P_DEFAULT));
+        h5::require_stored_sizes(nds, 0, node_shape[0], g + "/BBIONodes");
+        h5::require_stored_sizes(eds, 0, entry_shape[0], g + "/BBIOEntries");
         if ((!tree.nodes.empty() && H5Dread(nds, nt, H5S_ALL, H5S_ALL, H5P_DEFAULT, tree.nodes.data()) < 0) ||
             (!tree.entries.empty() && H5Dread(eds, et, H5S_ALL, H5S_ALL, H5P_DEFAULT, tree.entries.data()) < 0))
           fail("I13", "BBIO datasets of " + name + " unreadable");

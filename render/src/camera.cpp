@@ -35,11 +35,21 @@ Vec3 orthogonal_up(const Vec3& up, const Vec3& forward) {
   return normalized(add_scaled(up, forward, -dot(up, forward)));
 }
 
+// Camera numbers are bounded well inside double's range so that differences, squares and ray
+// points stay finite.
+constexpr double kMaxCameraNumber = 1e150;
+bool bounded_number(const nlohmann::json& v) { return v.is_number() && std::abs(v.get<double>()) <= kMaxCameraNumber; }
+
 Vec3 read_vec3(const nlohmann::json& j, const char* key, const std::filesystem::path& file) {
   const auto& v = j.at(key);
-  if (!v.is_array() || v.size() != 3 || !v[0].is_number() || !v[1].is_number() || !v[2].is_number())
-    throw RenderError(file.string() + ": /" + key + ": expected [x, y, z]");
+  if (!v.is_array() || v.size() != 3 || !bounded_number(v[0]) || !bounded_number(v[1]) || !bounded_number(v[2]))
+    throw RenderError(file.string() + ": /" + key + ": expected [x, y, z] (numbers of magnitude <= 1e150)");
   return {v[0].get<double>(), v[1].get<double>(), v[2].get<double>()};
+}
+
+double read_number(const nlohmann::json& j, const char* key, const std::filesystem::path& file) {
+  if (!bounded_number(j.at(key))) throw RenderError(file.string() + ": /" + key + ": expected a number of magnitude <= 1e150");
+  return j.at(key).get<double>();
 }
 
 }  // namespace
@@ -87,6 +97,8 @@ Camera load_camera(const std::filesystem::path& file) {
     j = nlohmann::json::parse(text.str());
   } catch (const nlohmann::json::parse_error& e) {
     throw RenderError(file.string() + ": byte " + std::to_string(e.byte) + ": not valid JSON: " + e.what());
+  } catch (const nlohmann::json::exception& e) {  // e.g. a number beyond double's range
+    throw RenderError(file.string() + ": not valid JSON: " + e.what());
   }
   if (!j.is_object()) throw RenderError(file.string() + ": /: expected a camera object");
   Camera camera;
@@ -95,11 +107,15 @@ Camera load_camera(const std::filesystem::path& file) {
   camera.position = read_vec3(j, "position", file);
   camera.focal_point = read_vec3(j, "focal_point", file);
   camera.view_up = read_vec3(j, "view_up", file);
-  if (j.contains("view_angle")) camera.view_angle = j["view_angle"].get<double>();
-  if (j.contains("orthographic")) camera.orthographic = j["orthographic"].get<bool>();
-  if (j.contains("parallel_scale")) camera.parallel_scale = j["parallel_scale"].get<double>();
+  if (j.contains("view_angle")) camera.view_angle = read_number(j, "view_angle", file);
+  if (j.contains("orthographic")) {
+    if (!j["orthographic"].is_boolean()) throw RenderError(file.string() + ": /orthographic: expected true or false");
+    camera.orthographic = j["orthographic"].get<bool>();
+  }
+  if (j.contains("parallel_scale")) camera.parallel_scale = read_number(j, "parallel_scale", file);
   if (!(camera.view_angle > 0 && camera.view_angle < 180))
     throw RenderError(file.string() + ": /view_angle: expected degrees in (0, 180)");
+  if (!(camera.parallel_scale > 0)) throw RenderError(file.string() + ": /parallel_scale: expected a number > 0");
   return camera;
 }
 

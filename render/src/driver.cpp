@@ -28,9 +28,9 @@ constexpr int kHeader = 12;  // doubles before the pixels in a tile result
 struct Options {
   std::string input, output, field, tf = "grayscale-ramp", size = "512x512", tiles = "16x16", camera_file;
   std::string background = "0,0,0", float_output, stats_output;
-  double azimuth = 0, elevation = 0, zoom = 1, cutoff = 0.999;
+  double azimuth = 0, elevation = 0, zoom = 1, cutoff = 0.999, opacity_scale = 1;
   int views = 1;
-  bool ortho = false, reference = false, force = false, alpha = false, tet_clip = false;
+  bool ortho = false, reference = false, force = false, alpha = false, tet_clip = false, read_invisible = false;
 };
 
 std::pair<int, int> parse_pair(const std::string& text, const char* what) {
@@ -80,11 +80,15 @@ Job prepare_job(const Options& opt, const format::ContainerReader& reader) {
   std::tie(job.render.tiles_x, job.render.tiles_y) = parse_pair(opt.tiles, "--tiles");
   job.render.opacity_cutoff = opt.cutoff;
   job.render.face_sweep = !opt.tet_clip;
+  job.render.skip_invisible = !opt.read_invisible;
   job.background = parse_background(opt.background);
   const auto& info = reader.info();
   if (info.fields.empty()) throw RenderError(opt.input + ": the container has no point field");
   job.field = opt.field.empty() ? 0 : reader.field_index(opt.field);
   job.tf = resolve_transfer_function(opt.tf, info.fields[job.field].min, info.fields[job.field].max);
+  if (!(std::isfinite(opt.opacity_scale) && opt.opacity_scale > 0))
+    throw RenderError("--opacity-scale: expected a finite number > 0");
+  job.tf.scale_opacity(opt.opacity_scale);
   Camera base = opt.camera_file.empty() ? default_camera(info.bounds) : load_camera(opt.camera_file);
   if (opt.ortho) base.orthographic = true;
   if (opt.views < 1 || opt.views > 360) throw RenderError("--views: expected 1..360");
@@ -234,6 +238,8 @@ void write_stats(const Job& job, const std::vector<TileRecord>& records, const n
                    : job.render.face_sweep ? "meta-cell sweep, ZSweep face crossings"
                                            : "meta-cell sweep, per-tet ray clipping";
   j["opacity_cutoff"] = job.render.opacity_cutoff;
+  j["opacity_scale"] = job.opt.opacity_scale;
+  j["skip_invisible"] = job.render.skip_invisible;
   j["phases_seconds"] = phases;
   TileStats total;
   nlohmann::json tiles = nlohmann::json::array();
@@ -280,6 +286,10 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--float", o.float_output, "also write linear RGB floats (PFM)");
   app.add_option("--stats", o.stats_output, "write statistics JSON");
   app.add_option("--opacity-cutoff", o.cutoff, "stop a pixel at this opacity (default 0.999; 1 = never)");
+  app.add_option("--opacity-scale", o.opacity_scale,
+                 "multiply the transfer function's attenuation (per unit world length) by this factor (default 1)");
+  app.add_flag("--read-invisible", o.read_invisible,
+               "also read meta-cells whose scalar interval maps to zero opacity (they add nothing; for checks)");
   app.add_flag("--alpha", o.alpha, "write RGBA PNG (unpremultiplied) instead of RGB over the background");
   app.add_flag("--reference", o.reference, "slow reference ray caster (rank 0 only)");
   app.add_flag("--tet-clip", o.tet_clip, "clip rays against whole tets instead of ZSweep's face crossings");

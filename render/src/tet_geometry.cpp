@@ -41,6 +41,13 @@ std::array<int, 4> pixel_box(const std::array<Vec3, 4>& p, const View& view, con
 
 }  // namespace
 
+bool zero_volume(const std::array<Vec3, 4>& p) {
+  const Vec3 e1 = sub(p[1], p[0]), e2 = sub(p[2], p[0]), e3 = sub(p[3], p[0]);
+  const double det = dot(e1, cross(e2, e3));
+  const double scale = std::max({dot(e1, e1), dot(e2, e2), dot(e3, e3)});
+  return !(std::abs(det) > 1e-14 * scale * std::sqrt(scale));
+}
+
 void prepare_tets(const format::MetaCell& metacell, const View& view, const std::array<int, 4>& clip,
                   std::vector<PreparedTet>& out) {
   out.clear();
@@ -53,11 +60,10 @@ void prepare_tets(const format::MetaCell& metacell, const View& view, const std:
       p[k] = metacell.points.at(static_cast<std::size_t>(cell[k]));
       s[k] = scalar.at(static_cast<std::size_t>(cell[k]));
     }
+    if (zero_volume(p)) continue;
     const Vec3 e1 = sub(p[1], p[0]), e2 = sub(p[2], p[0]), e3 = sub(p[3], p[0]);
     const Vec3 c23 = cross(e2, e3), c31 = cross(e3, e1), c12 = cross(e1, e2);
     const double det = dot(e1, c23);
-    const double scale = std::max({dot(e1, e1), dot(e2, e2), dot(e3, e3)});
-    if (!(std::abs(det) > 1e-14 * scale * std::sqrt(scale))) continue;  // zero volume: nothing to integrate
     PreparedTet t;
     for (int f = 0; f < 4; ++f) face_plane(p, f, t.normal[f], t.plane[f]);
     const double d1 = s[1] - s[0], d2 = s[2] - s[0], d3 = s[3] - s[0];

@@ -30,6 +30,11 @@ struct Fragment {
   }
 };
 
+// True when the tet's volume is round-off (|6V| <= 1e-14 L^3, L the longest edge from p[0]):
+// nothing to integrate, and its faces (coincident or doubled triangles, with arbitrary outward
+// normals and boundary flags) must not become crossings. Both tile algorithms skip such tets.
+bool zero_volume(const std::array<Vec3, 4>& p);
+
 // Prepares every non-degenerate tet of a meta-cell; the pixel box is clipped to `clip`
 // (x0, y0, x1, y1 inclusive). Tets reaching behind the eye get the whole clip box.
 void prepare_tets(const format::MetaCell& metacell, const View& view, const std::array<int, 4>& clip,

@@ -104,6 +104,10 @@ TransferFunction parse_preset(const json& preset, const std::filesystem::path& f
   if (preset.contains("Name") && preset["Name"].is_string()) tf.name = preset["Name"].get<std::string>();
   const std::vector<double> rgb = numbers(preset, "RGBPoints", 4, file, path);
   for (std::size_t i = 0; i < rgb.size(); i += 4) {
+    // Colours are fractions (as ParaView clamps them); huge ones overflow the colour-space resampling.
+    for (std::size_t c = 1; c <= 3; ++c)
+      if (!(rgb[i + c] >= 0 && rgb[i + c] <= 1))
+        fail(file, path + "/RGBPoints/" + std::to_string(i + c), "colour components must be in [0, 1]");
     tf.color_x.push_back(rgb[i]);
     tf.color.push_back({rgb[i + 1], rgb[i + 2], rgb[i + 3]});
   }
@@ -170,6 +174,11 @@ bool TransferFunction::invisible(double lo, double hi) const {
   return true;
 }
 
+void TransferFunction::scale_opacity(double factor) {
+  if (!(std::isfinite(factor) && factor > 0)) throw RenderError("opacity scale must be finite and > 0");
+  for (double& tau : opacity) tau *= factor;
+}
+
 TransferFunction load_transfer_function(const std::filesystem::path& file) {
   std::ifstream in(file, std::ios::binary);
   if (!in) throw RenderError(file.string() + ": cannot open the transfer function file");
@@ -180,6 +189,8 @@ TransferFunction load_transfer_function(const std::filesystem::path& file) {
     doc = json::parse(text.str());
   } catch (const json::parse_error& e) {
     fail(file, "byte " + std::to_string(e.byte), std::string("not valid JSON: ") + e.what());
+  } catch (const json::exception& e) {  // e.g. a number beyond double's range
+    fail(file, "/", std::string("not valid JSON: ") + e.what());
   }
   if (doc.is_array()) {
     if (doc.empty()) fail(file, "/", "an empty array holds no preset");

@@ -50,7 +50,7 @@ bool box_overlaps_tile(const format::Bounds& b, const View& view, const Tile& ti
 }
 
 std::vector<Candidate> visible_candidates(format::ContainerReader& reader, std::size_t field, const TransferFunction& tf,
-                                          const View& view, const Tile& tile, TileStats& stats) {
+                                          const View& view, const Tile& tile, bool skip_invisible, TileStats& stats) {
   std::vector<Candidate> out;
   const auto& table = reader.table();
   for (std::size_t id = 0; id < table.size(); ++id) {
@@ -59,7 +59,7 @@ std::vector<Candidate> visible_candidates(format::ContainerReader& reader, std::
     double near_depth = 0;
     if (!box_overlaps_tile(rec.bounds, view, tile, near_depth)) continue;
     ++stats.metacells_overlapping;
-    if (tf.invisible(rec.field_min.at(field), rec.field_max.at(field))) {
+    if (skip_invisible && tf.invisible(rec.field_min.at(field), rec.field_max.at(field))) {
       ++stats.metacells_invisible;
       continue;
     }
@@ -176,7 +176,7 @@ std::vector<Tile> make_tiles(int width, int height, int tiles_x, int tiles_y) {
 void render_tile(format::ContainerReader& reader, std::size_t field, const TransferFunction& tf, const View& view,
                  const Tile& tile, const RenderOptions& options, Image& image, TileStats& stats) {
   if (tile.x1 <= tile.x0 || tile.y1 <= tile.y0) return;
-  const std::vector<Candidate> candidates = visible_candidates(reader, field, tf, view, tile, stats);
+  const std::vector<Candidate> candidates = visible_candidates(reader, field, tf, view, tile, options.skip_invisible, stats);
   if (options.face_sweep) return detail::sweep_faces(reader, field, tf, view, tile, options, candidates, image, stats);
   TileBuffer buffer(view, tile);
   const std::array<int, 4> clip{tile.x0, tile.y0, tile.x1 - 1, tile.y1 - 1};

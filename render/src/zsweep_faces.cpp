@@ -2,18 +2,24 @@
 //
 // Instead of clipping rays against whole tets, every distinct face of the meta-cells read for a
 // tile is projected once (faces shared by two meta-cells are recognised by their global vertex
-// ids) and each covered pixel records a crossing (depth, scalar, leaves-the-mesh). Between two
-// consecutive crossings of a pixel the ray is inside one tet, unless the first is a boundary face
-// the ray leaves through: that gap (hole, concavity, outside) contributes nothing. A crossing in
+// ids) and each covered pixel records a crossing (depth, scalar, face, leaves-its-tet). Between two
+// consecutive crossings of a pixel the ray is inside one tet, unless the first is an exit: a face
+// the ray leaves through that no other tet read for the tile shares. That is a boundary face of
+// the mesh (the gap behind it, a hole, concavity or the outside, contributes nothing) or borders
+// a meta-cell left unread because its scalar interval is invisible (contributing nothing either);
+// not the container's boundary flags, which know nothing of unread meta-cells. Whether a face is
+// shared is settled before its segments are composited: a meta-cell holding the far side of a
+// face has its nearest depth in front of the crossing, so the sweep has read it. A crossing in
 // front of the sweep depth is final once the next one is too, so each pixel composites the pairs
 // in front of the next meta-cell's nearest depth; within a meta-cell faces are projected in order
 // of their nearest vertex, and a list longer than 64 forces compositing up to there. A ray starting inside the mesh (camera inside)
-// gets a crossing at depth 0 with the scalar of the tet holding its origin.
+// gets a crossing at depth 0 with the scalar of the tet holding its origin. Zero-volume tets are
+// not projected (see tet_geometry.hpp) but do share their faces: they glue their neighbours.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
-#include <unordered_set>
+#include <unordered_map>
 
 #include "tet_geometry.hpp"
 
@@ -31,7 +37,9 @@ Vec3 cross(const Vec3& a, const Vec3& b) {
 
 struct Crossing {
   double t, s;
-  bool exit;
+  std::uint32_t face;  // index into FaceBuffer::sharers_
+  bool leaving;        // the ray leaves the face's projecting tet here
+  bool exit;           // leaving and the face unshared: set before each sort
   // At equal depth an exit goes last, so the gap after it is the one skipped.
   bool operator<(const Crossing& o) const {
     if (t != o.t) return t < o.t;
@@ -47,7 +55,7 @@ struct Face {
   std::array<double, 3> s;
   Vec3 outward;
   double near;  // nearest vertex depth: when the sweep reaches it
-  bool boundary;
+  std::uint32_t id;
 };
 
 using FaceKey = std::array<std::int64_t, 3>;
@@ -62,6 +70,8 @@ struct FaceKeyHash {
 class FaceBuffer {
  public:
   FaceBuffer(const View& view, const Tile& tile) : view_(view), tile_(tile), width_(tile.x1 - tile.x0) {
+    sharers_.push_back(2);  // face 0: the eye's own crossings, never an exit
+    projected_.push_back(1);
     const std::size_t n = static_cast<std::size_t>(width_) * static_cast<std::size_t>(tile.y1 - tile.y0);
     origin_.resize(n);
     direction_.resize(n);
@@ -95,20 +105,23 @@ class FaceBuffer {
         p[k] = m.points.at(static_cast<std::size_t>(m.cells[c][k]));
         s[k] = scalar.at(static_cast<std::size_t>(m.cells[c][k]));
       }
-      const std::uint8_t boundary = c < m.boundary_faces.size() ? m.boundary_faces[c] : 0;
+      const bool flat = zero_volume(p);  // its faces double its neighbours', normals arbitrary
       for (int f = 0; f < 4; ++f) {
         const int a = (f + 1) % 4, b = (f + 2) % 4, d = (f + 3) % 4;
         FaceKey key{m.global_ids.at(static_cast<std::size_t>(m.cells[c][a])),
                     m.global_ids.at(static_cast<std::size_t>(m.cells[c][b])),
                     m.global_ids.at(static_cast<std::size_t>(m.cells[c][d]))};
         std::sort(key.begin(), key.end());
-        if (!seen_.insert(key).second) continue;
+        const std::uint32_t id = face_id(key);
+        if (sharers_[id] < 2) ++sharers_[id];
+        if (flat || projected_[id]) continue;
+        projected_[id] = 1;
         Vec3 outward = cross(sub(p[b], p[a]), sub(p[d], p[a]));
         if (dot(outward, sub(p[f], p[a])) > 0) outward = {-outward[0], -outward[1], -outward[2]};
         const double near = std::min({view_.depth(p[a]), view_.depth(p[b]), view_.depth(p[d])});
-        faces_.push_back({{p[a], p[b], p[d]}, {s[a], s[b], s[d]}, outward, near, ((boundary >> f) & 1) != 0});
+        faces_.push_back({{p[a], p[b], p[d]}, {s[a], s[b], s[d]}, outward, near, id});
       }
-      added += eye_inside(p, s);
+      if (!flat) added += eye_inside(p, s);
     }
     std::sort(faces_.begin(), faces_.end(), [](const Face& x, const Face& y) { return x.near < y.near; });
     for (const Face& face : faces_) {
@@ -130,6 +143,7 @@ class FaceBuffer {
   bool composite_pixel(std::size_t i, const TransferFunction& tf, double front, double cutoff) {
     auto& list = lists_[i];
     if (done_[i] || list.size() < 2) return false;
+    for (Crossing& c : list) c.exit = c.leaving && sharers_[c.face] < 2;
     std::sort(list.begin(), list.end());
     const auto final_end = std::partition_point(list.begin(), list.end(), [&](const Crossing& c) { return c.t < front; });
     const std::size_t k = static_cast<std::size_t>(final_end - list.begin());
@@ -205,7 +219,7 @@ class FaceBuffer {
         const double t = dot(e2, qv) / det;
         if (!(t > 0)) continue;
         const double s = std::clamp((1 - u - v) * sa + u * sb + v * sc, std::min({sa, sb, sc}), std::max({sa, sb, sc}));
-        lists_[i].push_back({t, s, face.boundary && dot(face.outward, d) > 0});
+        lists_[i].push_back({t, s, face.id, dot(face.outward, d) > 0, false});
         if (lists_[i].size() > kListCap) overflowing_.push_back(i);
         ++added;
       }
@@ -232,7 +246,7 @@ class FaceBuffer {
         const double l1 = dot(r, cross(e2, e3)) / det, l2 = dot(e1, cross(r, e3)) / det, l3 = dot(e1, cross(e2, r)) / det;
         const double l0 = 1 - l1 - l2 - l3;
         if (l0 < 0 || l1 < 0 || l2 < 0 || l3 < 0) continue;
-        lists_[i].push_back({0.0, l0 * s[0] + l1 * s[1] + l2 * s[2] + l3 * s[3], false});
+        lists_[i].push_back({0.0, l0 * s[0] + l1 * s[1] + l2 * s[2] + l3 * s[3], 0, false, false});
         ++added;
       }
     return added;
@@ -247,7 +261,18 @@ class FaceBuffer {
   std::vector<PixelSum> sums_;
   std::vector<char> done_;
   std::size_t remaining_ = 0;
-  std::unordered_set<FaceKey, FaceKeyHash> seen_;
+  // Every face met in the tile's meta-cells so far: how many tets hold it (capped at 2), and
+  // whether it has been projected (by its first tet of non-zero volume).
+  std::uint32_t face_id(const FaceKey& key) {
+    const auto [it, inserted] = ids_.try_emplace(key, static_cast<std::uint32_t>(sharers_.size()));
+    if (inserted) {
+      sharers_.push_back(0);
+      projected_.push_back(0);
+    }
+    return it->second;
+  }
+  std::unordered_map<FaceKey, std::uint32_t, FaceKeyHash> ids_;
+  std::vector<std::uint8_t> sharers_, projected_;
   std::vector<Face> faces_;
   std::vector<std::size_t> overflowing_;
 };

@@ -21,7 +21,7 @@ namespace metacell::preprocess {
 enum class Partition { kd, morton };
 
 struct Options {
-  std::int64_t metacell_cells = 32768;  // target cells per meta-cell
+  std::int64_t metacell_cells = 163840;  // target cells per meta-cell (spec §9)
   std::int64_t bbio_nodes_per_block = 63;
   std::int64_t bbio_entries_per_block = 256;
   Partition partition = Partition::kd;

@@ -41,6 +41,8 @@ struct TransferFunction {
   std::vector<double> breakpoints() const;
   // True when the attenuation is zero over all of [lo, hi] (such meta-cells are never read).
   bool invisible(double lo, double hi) const;
+  // Multiplies every attenuation by `factor` (finite, > 0): the same map, denser or thinner.
+  void scale_opacity(double factor);
 };
 
 // A ParaView preset file (JSON array of objects; the first is used). Throws RenderError naming
@@ -152,6 +154,9 @@ struct RenderOptions {
   // true: ZSweep proper, faces projected and crossings paired per pixel (src/zsweep_faces.cpp);
   // false: rays clipped against whole tets in the same meta-cell sweep (src/zsweep.cpp).
   bool face_sweep = true;
+  // false: read meta-cells even when their scalar interval maps to zero attenuation (to check that
+  // leaving them out changes nothing).
+  bool skip_invisible = true;
 };
 
 struct Tile {

@@ -1,0 +1,209 @@
+"""Stage 4: volume rendering, 512x512, the bench camera and transfer function, metacell-render (cold,
+mpirun -np 2) vs VTK 9.1's three unstructured-grid mappers under Xvfb; every image is compared with
+`metacell-render --reference` through `metacell compare`."""
+import json
+import os
+
+import data
+from util import load_json, mpi, run, summary, timed, vtk
+
+
+
+def image_names(prefix, views, ext):
+    """metacell-render writes NAME.png for one view and NAME_k.png for several."""
+    if views == 1:
+        return [prefix + "." + ext]
+    return ["%s_%d.%s" % (prefix, k, ext) for k in range(views)]
+
+
+def compare(ctx, a, b):
+    """RMSE (mean over channels) and max abs error, both in 1/255 units, from `metacell compare`."""
+    _, out = run([ctx.tool("metacell"), "compare", a, b, "--json"], ctx, timeout=120)
+    j = json.loads(out)
+    rmse = j["rmse_255"]
+    return {"rmse_255": sum(rmse) / len(rmse), "rmse_255_max_channel": max(rmse), "max_abs_255": max(j["max_abs_255"])}
+
+
+def compare_views(ctx, images, refs):
+    errs = [compare(ctx, a, b) for a, b in zip(images, refs)]
+    return {"rmse_255": summary([e["rmse_255"] for e in errs]), "max_abs_255": max(e["max_abs_255"] for e in errs),
+            "per_view": errs}
+
+
+def metacell_render(ctx, name, views, tag, np_=2, size=None, extra=()):
+    """One cold metacell-render run: (wall, worker RSS MB, stats, png list, pfm list)."""
+    size = size or (ctx.render_size, ctx.render_size)
+    d = ctx.path("render", tag, "x")[:-2]
+    prefix = os.path.join(d, "img")
+    args = [data.container(ctx, name), "--field", "Density", "--tf", ctx.tf, "--size", "%dx%d" % size,
+            "--views", str(views), "-o", prefix + ".png", "--float", prefix + ".pfm",
+            "--stats", os.path.join(d, "stats.json"), "--force"] + list(ctx.render_extra if not extra else extra)
+    wall, ranks, _ = mpi(ctx, np_, ctx.tool("metacell-render"), args, tag)
+    workers = [v for r, v in ranks.items() if r != 0 or np_ == 1]
+    return (wall, max(workers), load_json(os.path.join(d, "stats.json")),
+            image_names(prefix, views, "png"), image_names(prefix, views, "pfm"))
+
+
+def reference(ctx, name, views, size=None):
+    """The exact reference images of views 0..views-1, one process per view (`--azimuth 60k`), cached
+    per dataset, view and size; returns (pngs, pfms) and records the seconds per view."""
+    size = size or (ctx.render_size, ctx.render_size)
+    res = ctx.results.setdefault("reference", {})
+    pngs, pfms = [], []
+    for k in range(views):
+        tag = "ref_%s_v%d_%dx%d" % (name, k, size[0], size[1])
+        prefix = os.path.join(ctx.path("render", tag, "x")[:-2], "img")
+        pngs.append(prefix + ".png")
+        pfms.append(prefix + ".pfm")
+        if tag in res and os.path.exists(pngs[-1]) and os.path.exists(pfms[-1]):
+            continue
+        cmd = [ctx.tool("metacell-render"), data.container(ctx, name), "--field", "Density", "--tf", ctx.tf,
+               "--size", "%dx%d" % size, "--azimuth", repr(60.0 * k), "-o", pngs[-1], "--float", pfms[-1],
+               "--reference", "--force"]
+        wall, rss, _ = timed(cmd, ctx, tag)
+        res[tag] = {"wall": wall, "rss_mb": rss}
+        ctx.log("reference %s view %d: %.1f s at %dx%d" % (name, k, wall, size[0], size[1]))
+    walls = [res["ref_%s_v%d_%dx%d" % (name, k, size[0], size[1])]["wall"] for k in range(views)]
+    rss = max(res["ref_%s_v%d_%dx%d" % (name, k, size[0], size[1])]["rss_mb"] for k in range(views))
+    return pngs, pfms, {"wall": sum(walls), "per_frame": summary(walls), "rss_mb": rss, "views": views}
+
+
+def vtk_render(ctx, name, mapper, views, tag, size=None, integrator=None, timeout=None):
+    size = size or (ctx.render_size, ctx.render_size)
+    prefix = ctx.path("render", tag, "img")
+    args = ["render", data.vtu(ctx, name), "--mapper", mapper, "--tf", ctx.tf, "--views", str(views),
+            "--width", str(size[0]), "--height", str(size[1]), "-o", prefix]
+    if integrator:
+        args += ["--integrator", integrator]
+    wall, rss, out = vtk(ctx, args, tag, xvfb=True, timeout=timeout)
+    return wall, rss, out, ["%s_%d.png" % (prefix, k) for k in range(views)]
+
+
+def frame_summary(frames):
+    """First frame and the steady frames after it (VTK builds its structures in the first)."""
+    return {"first": frames[0], "steady": summary(frames[1:]) if len(frames) > 1 else None, "all": frames}
+
+
+def bench_metacell(ctx, name, views, refs_pfm, res, probe=None):
+    """Cold runs of all views in one process; `probe` is an already measured run."""
+    rs = [probe] if probe else [metacell_render(ctx, name, views, "%s_mc_r0" % name)]
+    # More runs only on B0 and only while they leave the stage time for the VTK mappers.
+    while name == "B0" and len(rs) < ctx.repeats and ctx.stage_left() > 3 * rs[0][0]:
+        rs.append(metacell_render(ctx, name, views, "%s_mc_r%d" % (name, len(rs))))
+    st = rs[-1][2]
+    res["metacell"] = {"views": views, "wall": summary([r[0] for r in rs]),
+                       "per_frame": summary([r[0] / views for r in rs]),
+                       "worker_rss_mb": summary([r[1] for r in rs]),
+                       "totals": st.get("totals"), "phases_seconds": st.get("phases_seconds"),
+                       "error": compare_views(ctx, rs[-1][4], refs_pfm)}
+    ctx.log("metacell-render %s: %.1f s cold for %d views, RMSE %.3g/255"
+            % (name, res["metacell"]["wall"]["median"], views, res["metacell"]["error"]["rmse_255"]["median"]))
+
+
+def bench_vtk_mapper(ctx, name, mapper, views, refs_png, res):
+    # VTK's ZSweep took from 15 s to 160 s a frame on this loaded machine: it may not outlive the stage.
+    timeout = max(60.0, ctx.stage_left() + 30) if mapper == "zsweep" or name != "B0" else None
+    wall, rss, out, pngs = vtk_render(ctx, name, mapper, views, "%s_vtk_%s" % (name, mapper), timeout=timeout)
+    res.setdefault("vtk", {})[mapper] = {"views": views, "wall": wall, "rss_mb": rss,
+                                         "read_seconds": out["read_seconds"], "frames": frame_summary(out["frames"]),
+                                         "error": compare_views(ctx, pngs, refs_png)}
+    f = res["vtk"][mapper]["frames"]
+    ctx.log("VTK %s %s: first frame %.2f s, steady %s s, RMSE %.3g/255" % (
+        mapper, name, f["first"], "%.2f" % f["steady"]["median"] if f["steady"] else "-",
+        res["vtk"][mapper]["error"]["rmse_255"]["median"]))
+
+
+def guarded(ctx, what, estimate, fn):
+    """Run fn unless its estimated seconds exceed what is left of the budget (then say so)."""
+    if ctx.stage_left() < 0 or (estimate is not None and estimate > ctx.stage_left()):
+        ctx.note("skipped %s: estimated %s s, %.0f s of the stage's budget left"
+                 % (what, "%.0f" % estimate if estimate is not None else "?", ctx.stage_left()))
+        return
+    try:
+        fn()
+    except Exception as e:
+        ctx.error(what, str(e))
+    ctx.save()
+
+
+def bench_dataset(ctx, name, b0, res):
+    """Reference, metacell and the VTK mappers on one mesh. b0 holds B0's seconds per frame per tet
+    (filled on B0), used to predict what fits on the larger meshes."""
+    cells = data.meta(ctx, name)["cells"]
+
+    def est(kind, v):
+        return b0[kind] * cells * v if kind in b0 else None
+
+    # One view first: a probe for the budget, the view-0 reference, and (on B0) the 1-worker point.
+    refs = {}
+
+    def ref0():
+        refs["png"], refs["pfm"], refs["info"] = reference(ctx, name, 1)
+    guarded(ctx, "reference %s view 0" % name, est("reference", 1), ref0)
+    if "png" not in refs:
+        return
+    probe = {}
+
+    def run_probe():
+        probe["run"] = metacell_render(ctx, name, 1, "%s_mc_probe" % name)
+    guarded(ctx, "metacell-render %s view 0" % name, est("metacell", 1), run_probe)
+    if "run" not in probe:
+        return
+    t_ref, t_mc = refs["info"]["wall"], probe["run"][0]
+    if name == "B0":
+        b0["reference"], b0["metacell"] = t_ref / cells, t_mc / cells
+    views = ctx.render_views.get(name, 1)
+    if views > 1:
+        need = (views - 1) * t_ref + views * t_mc + sum(est("vtk_" + m, views) or 0 for m in ("raycast", "pt"))
+        if need > ctx.stage_left():
+            ctx.note("render %s: %d views predicted to take %.0f s more, %.0f s of the stage left: one view"
+                     % (name, views, need, ctx.stage_left()))
+            views = 1
+    if views > 1:
+        guarded(ctx, "reference %s views 1..%d" % (name, views - 1), None,
+                lambda: refs.update(zip(("png", "pfm", "info"), reference(ctx, name, views))))
+        if len(refs["png"]) < views:
+            views = 1
+    res["reference"] = refs["info"]
+    res["size"] = ctx.render_size
+    guarded(ctx, "metacell-render %s" % name, None,
+            lambda: bench_metacell(ctx, name, views, refs["pfm"], res, None if views > 1 else probe["run"]))
+    for mapper in ("raycast", "pt", "zsweep"):
+        v = min(views, ctx.zsweep_views.get(name, 0)) if mapper == "zsweep" else views
+        if mapper == "zsweep" and name != "B0" and ctx.zsweep_views.get(name, 0):
+            v = ctx.zsweep_views[name]
+        if v == 0:
+            continue
+        guarded(ctx, "VTK %s on %s" % (mapper, name), est("vtk_" + mapper, v),
+                lambda: bench_vtk_mapper(ctx, name, mapper, v, refs["png"][:v], res))
+        if name == "B0" and mapper in res.get("vtk", {}):
+            b0["vtk_" + mapper] = res["vtk"][mapper]["wall"] / v / cells
+    if name == "B0" and not ctx.quick:
+        guarded(ctx, "render scaling (2 workers)", 1.5 * t_mc, lambda: bench_scaling(ctx, name, probe["run"]))
+
+
+def bench(ctx):
+    ctx.results["render"] = {}  # a re-run stage starts afresh
+    ctx.results["reference"] = {}
+    b0 = {}
+    for name in ctx.render_datasets:
+        res = ctx.results["render"].setdefault(name, {})
+        if not data.meta(ctx, name).get("cells"):
+            ctx.error("render " + name, "no mesh (ingest failed)")
+            continue
+        bench_dataset(ctx, name, b0, res)
+        ctx.save()
+    if ctx.quick:
+        ctx.note("render: 1 vs 2 workers is measured in the full mode only")
+
+
+def bench_scaling(ctx, name, first):
+    """1 worker (the probe run) vs 2 workers on B0, one view (the renderer has one schedule: dynamic tiles)."""
+    out = []
+    for np_ in (2, 3):
+        rs = [first] if np_ == 2 else [metacell_render(ctx, name, 1, "%s_scal_np3" % name, np_=3)]
+        out.append({"ranks": np_, "workers": np_ - 1, "wall": summary([r[0] for r in rs]),
+                    "busy_per_worker": [w.get("busy_seconds") for w in rs[-1][2].get("workers", [])],
+                    "tiles_per_worker": [w.get("tiles") for w in rs[-1][2].get("workers", [])]})
+        ctx.log("render scaling %s np %d: %.2f s" % (name, np_, out[-1]["wall"]["median"]))
+    ctx.results["render"][name]["scaling"] = out
