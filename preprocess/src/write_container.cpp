@@ -108,8 +108,47 @@ std::vector<Face> faces_seen_once(FaceSorter& candidates) {
 
 // Global ids are the used points renumbered 0..Nd-1 in input order (spec I8); `original` maps
 // them back (empty when every point is used).
+Face face_key(const Tet& t, std::size_t opposite) {
+  Face key{};
+  for (std::size_t k = 0, n = 0; k < 4; ++k)
+    if (k != opposite) key[n++] = static_cast<std::uint32_t>(t[k]);
+  std::sort(key.begin(), key.end());
+  return key;
+}
+
+// Per tet, bit f = face f is unmatched inside its meta-cell (pass A writes them, pass B reads them).
+std::vector<std::uint8_t> unmatched_bits(const std::vector<Tet>& tets) {
+  std::vector<std::uint8_t> bits(tets.size(), 0);
+  for (const LocalFace& f : unmatched_faces(tets)) bits[f.tet] |= static_cast<std::uint8_t>(1u << f.slot);
+  return bits;
+}
+
+// Reads exactly `count` bytes at a time from a scratch file of per-tet bytes.
+class ByteCursor {
+ public:
+  explicit ByteCursor(const std::filesystem::path& path) : reader_(path, 1 << 16) {}
+  void take(std::size_t count, std::vector<std::uint8_t>& out) {
+    out.clear();
+    while (out.size() < count) {
+      if (at_ == batch_.size()) {
+        batch_ = reader_.next();
+        at_ = 0;
+        if (batch_.empty()) throw std::runtime_error("scratch file of face flags ends early");
+      }
+      const std::size_t n = std::min(count - out.size(), batch_.size() - at_);
+      out.insert(out.end(), batch_.begin() + static_cast<std::ptrdiff_t>(at_), batch_.begin() + static_cast<std::ptrdiff_t>(at_ + n));
+      at_ += n;
+    }
+  }
+
+ private:
+  RecordReader<std::uint8_t> reader_;
+  std::span<const std::uint8_t> batch_;
+  std::size_t at_ = 0;
+};
+
 format::MetaCell make_metacell(const TetMesh& vertices, const std::vector<std::uint32_t>& original, const std::vector<Tet>& tets,
-                               const std::vector<Face>& boundary) {
+                               const std::vector<std::uint8_t>& unmatched, const std::vector<Face>& boundary) {
   format::MetaCell m;
   m.global_ids = sorted_vertex_ids(tets);
   const auto& gids = m.global_ids;
@@ -129,8 +168,10 @@ format::MetaCell make_metacell(const TetMesh& vertices, const std::vector<std::u
     m.cells.push_back(c);
   }
   m.boundary_faces.assign(tets.size(), 0);
-  for (const LocalFace& f : unmatched_faces(tets))
-    if (std::binary_search(boundary.begin(), boundary.end(), f.key)) m.boundary_faces[f.tet] |= static_cast<std::uint8_t>(1u << f.slot);
+  for (std::size_t t = 0; t < tets.size(); ++t)
+    for (std::size_t f = 0; f < 4; ++f)
+      if ((unmatched[t] >> f & 1u) && std::binary_search(boundary.begin(), boundary.end(), face_key(tets[t], f)))
+        m.boundary_faces[t] |= static_cast<std::uint8_t>(1u << f);
   return m;
 }
 
@@ -230,6 +271,7 @@ Report write_container(const TetMesh& vertices, const TetSource& tets, const std
   const auto t1 = Clock::now();
   // The voted tets' merge and the face candidates share the sort budget.
   FaceSorter candidates(scratch, "faces", sort_memory / 2);
+  RecordWriter<std::uint8_t> unmatched_file(scratch.file("unmatched"));
   std::int64_t metacells = 0, min_cells = scan.tets, max_cells = 0, min_points = static_cast<std::int64_t>(vertices.points.size());
   for_each_metacell(sorter, [&](std::uint32_t own, const std::vector<Tet>& mc) {
     ++metacells;
@@ -242,12 +284,17 @@ Report write_container(const TetMesh& vertices, const TetSource& tets, const std
       std::sort(g.begin(), g.end());
       report.marked_duplicate_cells += std::unique(g.begin(), g.end()) - g.begin() - (std::count(g.begin(), g.end(), static_cast<std::int32_t>(own)) > 0 ? 1 : 0);
     }
-    for (const LocalFace& f : unmatched_faces(mc)) {
-      candidates.push(f.key);
-      ++report.boundary_face_candidates;
-    }
+    const std::vector<std::uint8_t> bits = unmatched_bits(mc);
+    for (std::size_t t = 0; t < mc.size(); ++t)
+      for (std::size_t f = 0; f < 4; ++f)
+        if (bits[t] >> f & 1u) {
+          candidates.push(face_key(mc[t], f));
+          ++report.boundary_face_candidates;
+        }
+    unmatched_file.append(bits);
     progress(options, "faces", static_cast<double>(metacells) / std::max(groups, 1));
   });
+  unmatched_file.close();
   const std::vector<Face> boundary = faces_seen_once(candidates);
   report.sort_runs = static_cast<std::int64_t>(sorter.runs() + candidates.runs());
   report.seconds_faces = seconds_since(t1);
@@ -264,8 +311,11 @@ Report write_container(const TetMesh& vertices, const TetSource& tets, const std
   const auto t2 = Clock::now();
   format::ContainerWriter writer(out, schema, write_options);
   std::int64_t written = 0;
+  ByteCursor unmatched(unmatched_file.path());
+  std::vector<std::uint8_t> bits;
   for_each_metacell(sorter, [&](std::uint32_t, const std::vector<Tet>& mc) {
-    const auto metacell = make_metacell(vertices, original, mc, boundary);
+    unmatched.take(mc.size(), bits);
+    const auto metacell = make_metacell(vertices, original, mc, bits, boundary);
     report.stored_points += static_cast<std::int64_t>(metacell.points.size());
     writer.append(metacell);
     progress(options, "write", static_cast<double>(++written) / static_cast<double>(metacells));
