@@ -44,34 +44,40 @@ void for_each_metacell(VotedSorter& sorter, const std::function<void(std::uint32
   if (!tets.empty()) fn(current, tets);
 }
 
-struct LocalFace {
-  Face key;
-  std::uint32_t tet;
-  std::uint8_t slot;  // the face is opposite vertex `slot`
-};
+Face face_key(const Tet& t, std::size_t opposite) {
+  Face key{};
+  for (std::size_t k = 0, n = 0; k < 4; ++k)
+    if (k != opposite) key[n++] = static_cast<std::uint32_t>(t[k]);
+  std::sort(key.begin(), key.end());
+  return key;
+}
 
-// Faces of a meta-cell's tets, sorted by vertex triple; `once` marks the ones no other tet of the
-// meta-cell shares.
-std::vector<LocalFace> unmatched_faces(const std::vector<Tet>& tets) {
-  std::vector<LocalFace> faces;
+// Per tet, bit f = the face opposite vertex f is shared by no other tet of the meta-cell (pass A
+// computes them, pass B reads them back). A face sorts as one 64-bit word plus one 32-bit word:
+// far cheaper than comparing vertex triples, and this sort is the merge pass's main cost.
+std::vector<std::uint8_t> unmatched_bits(const std::vector<Tet>& tets) {
+  struct Entry {
+    std::uint64_t low_pair;  // the two smallest vertex ids
+    std::uint32_t high;      // the largest
+    std::uint32_t slot;      // tet * 4 + face
+  };
+  std::vector<Entry> faces;
   faces.reserve(tets.size() * 4);
   for (std::size_t t = 0; t < tets.size(); ++t)
-    for (std::uint8_t f = 0; f < 4; ++f) {
-      Face key{};
-      for (std::size_t k = 0, n = 0; k < 4; ++k)
-        if (k != f) key[n++] = static_cast<std::uint32_t>(tets[t][k]);
-      std::sort(key.begin(), key.end());
-      faces.push_back({key, static_cast<std::uint32_t>(t), f});
+    for (std::size_t f = 0; f < 4; ++f) {
+      const Face key = face_key(tets[t], f);
+      faces.push_back({std::uint64_t{key[0]} << 32 | key[1], key[2], static_cast<std::uint32_t>(t * 4 + f)});
     }
-  std::sort(faces.begin(), faces.end(), [](const LocalFace& a, const LocalFace& b) { return a.key < b.key; });
-  std::vector<LocalFace> once;
+  std::sort(faces.begin(), faces.end(),
+            [](const Entry& x, const Entry& y) { return x.low_pair != y.low_pair ? x.low_pair < y.low_pair : x.high < y.high; });
+  std::vector<std::uint8_t> bits(tets.size(), 0);
   for (std::size_t i = 0; i < faces.size();) {
     std::size_t j = i + 1;
-    while (j < faces.size() && faces[j].key == faces[i].key) ++j;
-    if (j - i == 1) once.push_back(faces[i]);
+    while (j < faces.size() && faces[j].low_pair == faces[i].low_pair && faces[j].high == faces[i].high) ++j;
+    if (j - i == 1) bits[faces[i].slot / 4] |= static_cast<std::uint8_t>(1u << (faces[i].slot % 4));
     i = j;
   }
-  return once;
+  return bits;
 }
 
 std::vector<std::int64_t> sorted_vertex_ids(const std::vector<Tet>& tets) {
@@ -108,21 +114,6 @@ std::vector<Face> faces_seen_once(FaceSorter& candidates) {
 
 // Global ids are the used points renumbered 0..Nd-1 in input order (spec I8); `original` maps
 // them back (empty when every point is used).
-Face face_key(const Tet& t, std::size_t opposite) {
-  Face key{};
-  for (std::size_t k = 0, n = 0; k < 4; ++k)
-    if (k != opposite) key[n++] = static_cast<std::uint32_t>(t[k]);
-  std::sort(key.begin(), key.end());
-  return key;
-}
-
-// Per tet, bit f = face f is unmatched inside its meta-cell (pass A writes them, pass B reads them).
-std::vector<std::uint8_t> unmatched_bits(const std::vector<Tet>& tets) {
-  std::vector<std::uint8_t> bits(tets.size(), 0);
-  for (const LocalFace& f : unmatched_faces(tets)) bits[f.tet] |= static_cast<std::uint8_t>(1u << f.slot);
-  return bits;
-}
-
 // Reads exactly `count` bytes at a time from a scratch file of per-tet bytes.
 class ByteCursor {
  public:
@@ -147,8 +138,10 @@ class ByteCursor {
   std::size_t at_ = 0;
 };
 
+// `local_index` (one slot per global id) is working space: a meta-cell's local numbering.
 format::MetaCell make_metacell(const TetMesh& vertices, const std::vector<std::uint32_t>& original, const std::vector<Tet>& tets,
-                               const std::vector<std::uint8_t>& unmatched, const std::vector<Face>& boundary) {
+                               const std::vector<std::uint8_t>& unmatched, const std::vector<Face>& boundary,
+                               std::vector<std::uint32_t>& local_index) {
   format::MetaCell m;
   m.global_ids = sorted_vertex_ids(tets);
   const auto& gids = m.global_ids;
@@ -161,10 +154,11 @@ format::MetaCell make_metacell(const TetMesh& vertices, const std::vector<std::u
     m.fields[f].reserve(gids.size());
     for (auto p : source) m.fields[f].push_back(vertices.fields[f].values[p]);
   }
+  for (std::size_t i = 0; i < gids.size(); ++i) local_index[static_cast<std::size_t>(gids[i])] = static_cast<std::uint32_t>(i);
   m.cells.reserve(tets.size());
   for (const auto& t : tets) {
     std::array<std::int32_t, 4> c{};
-    for (std::size_t k = 0; k < 4; ++k) c[k] = static_cast<std::int32_t>(std::lower_bound(gids.begin(), gids.end(), t[k]) - gids.begin());
+    for (std::size_t k = 0; k < 4; ++k) c[k] = static_cast<std::int32_t>(local_index[static_cast<std::size_t>(t[k])]);
     m.cells.push_back(c);
   }
   m.boundary_faces.assign(tets.size(), 0);
@@ -272,17 +266,28 @@ Report write_container(const TetMesh& vertices, const TetSource& tets, const std
   // The voted tets' merge and the face candidates share the sort budget.
   FaceSorter candidates(scratch, "faces", sort_memory / 2);
   RecordWriter<std::uint8_t> unmatched_file(scratch.file("unmatched"));
+  std::vector<std::uint32_t> stamp(static_cast<std::size_t>(distinct), 0);  // reused by pass B as local numbering
   std::int64_t metacells = 0, min_cells = scan.tets, max_cells = 0, min_points = static_cast<std::int64_t>(vertices.points.size());
   for_each_metacell(sorter, [&](std::uint32_t own, const std::vector<Tet>& mc) {
     ++metacells;
     min_cells = std::min<std::int64_t>(min_cells, static_cast<std::int64_t>(mc.size()));
     max_cells = std::max<std::int64_t>(max_cells, static_cast<std::int64_t>(mc.size()));
-    min_points = std::min<std::int64_t>(min_points, static_cast<std::int64_t>(sorted_vertex_ids(mc).size()));
+    std::int64_t points = 0;  // distinct vertices, counted by stamping each with the meta-cell's number
+    for (const auto& t : mc)
+      for (auto v : t)
+        if (stamp[static_cast<std::size_t>(v)] != static_cast<std::uint32_t>(metacells)) {
+          stamp[static_cast<std::size_t>(v)] = static_cast<std::uint32_t>(metacells);
+          ++points;
+        }
+    min_points = std::min(min_points, points);
     for (const auto& t : mc) {
       std::array<std::int32_t, 4> g{};
-      for (std::size_t k = 0; k < 4; ++k) g[k] = group[original.empty() ? static_cast<std::size_t>(t[k]) : original[static_cast<std::size_t>(t[k])]];
-      std::sort(g.begin(), g.end());
-      report.marked_duplicate_cells += std::unique(g.begin(), g.end()) - g.begin() - (std::count(g.begin(), g.end(), static_cast<std::int32_t>(own)) > 0 ? 1 : 0);
+      for (std::size_t k = 0; k < 4; ++k) {
+        g[k] = group[original.empty() ? static_cast<std::size_t>(t[k]) : original[static_cast<std::size_t>(t[k])]];
+        // a copy per other group among the vertices, each counted once
+        if (g[k] != static_cast<std::int32_t>(own) && std::find(g.begin(), g.begin() + static_cast<std::ptrdiff_t>(k), g[k]) == g.begin() + static_cast<std::ptrdiff_t>(k))
+          ++report.marked_duplicate_cells;
+      }
     }
     const std::vector<std::uint8_t> bits = unmatched_bits(mc);
     for (std::size_t t = 0; t < mc.size(); ++t)
@@ -315,7 +320,7 @@ Report write_container(const TetMesh& vertices, const TetSource& tets, const std
   std::vector<std::uint8_t> bits;
   for_each_metacell(sorter, [&](std::uint32_t, const std::vector<Tet>& mc) {
     unmatched.take(mc.size(), bits);
-    const auto metacell = make_metacell(vertices, original, mc, bits, boundary);
+    const auto metacell = make_metacell(vertices, original, mc, bits, boundary, stamp);
     report.stored_points += static_cast<std::int64_t>(metacell.points.size());
     writer.append(metacell);
     progress(options, "write", static_cast<double>(++written) / static_cast<double>(metacells));
