@@ -30,7 +30,7 @@ const fs::path kBin = METACELL_BINARY_DIR;
 const fs::path kData = METACELL_SHARED_DATA;
 const fs::path kPreset = fs::path(METACELL_SHARED_DATA).parent_path() / "bench" / "bluntfin_density.json";
 // One folder per test process: ctest runs the cases of this program in parallel.
-const fs::path kDir = metacell::testing::scratch_dir("render_bluntfin_driver_test-" + std::to_string(::getpid()));
+const fs::path kDir = metacell::testing::scratch_dir("render_fin_driver_test-" + std::to_string(::getpid()));
 
 struct CommandResult {
   int code = -1;

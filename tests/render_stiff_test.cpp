@@ -205,7 +205,7 @@ std::size_t differing_values(const mr::Image& a, const mr::Image& b) {
 }  // namespace
 
 // Zero-volume tets in conforming containers (Blunt Fin's 77 are tested in
-// render_bluntfin_driver_test): they add nothing, and their faces, which double those of their
+// render_fin_driver_test): they add nothing, and their faces, which double those of their
 // neighbours, must not become crossings with arbitrary exit flags.
 TEST(RenderStiff, FlatTetsGluingMismatchedDiagonals) {
   const int n = 8;
