@@ -10,7 +10,7 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(__file__))
-from support import BIN, SHARED, Checks, metacell, tempdir  # noqa: E402
+from support import BIN, SANITIZED, SHARED, Checks, metacell, tempdir  # noqa: E402
 
 BLUNTFIN = [os.path.join(SHARED, "bluntfinxyz.bin"), os.path.join(SHARED, "bluntfinq.bin")]
 MIB = 1 << 20
@@ -41,7 +41,7 @@ def main():
               f"{report['memory']['peak_rss_bytes'] / MIB:.1f} MiB, {report['memory']['sort_runs']} sort runs, "
               f"{report['metacells']} meta-cells, duplication {report['duplication_ratio']:.3f}")
         c.check(report["tets_final"] == 1498544, f"B1 tets {report['tets_final']}")
-        c.check(rss_kb * 1024 < (32 + 64) * MIB, f"peak RSS {rss_kb} kB over 32 MB + 64 MB")
+        c.check(SANITIZED or rss_kb * 1024 < (32 + 64) * MIB, f"peak RSS {rss_kb} kB over 32 MB + 64 MB")
         c.check(report["memory"]["sort_runs"] > 1, "the small budget really spilled sort runs")
         c.check(metacell("verify", small).returncode == 0, "verify B1 --memory 32")
         c.check(leftovers(tmp) == [], f"scratch left behind: {leftovers(tmp)}")

@@ -8,6 +8,11 @@ BIN = os.environ.get("METACELL_BIN", os.path.join(os.path.dirname(__file__), "..
 SHARED = os.environ.get("METACELL_SHARED_DATA", os.path.join(os.path.dirname(__file__), "..", "..", "shared", "data"))
 
 
+# ASan's shadow memory and quarantine inflate resident memory several times: memory bounds are
+# checked in the plain build only (the sanitizer build still runs everything else).
+SANITIZED = os.environ.get("METACELL_SANITIZED", "0") == "1"
+
+
 def metacell(*args, check=True):
     """Runs the metacell command; returns the CompletedProcess."""
     proc = subprocess.run([os.path.join(BIN, "metacell"), *map(str, args)], capture_output=True, text=True)

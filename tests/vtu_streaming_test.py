@@ -8,7 +8,7 @@ import subprocess
 import sys
 
 sys.path.insert(0, os.path.dirname(__file__))
-from support import BIN, SHARED, Checks, metacell, tempdir  # noqa: E402
+from support import BIN, SANITIZED, SHARED, Checks, metacell, tempdir  # noqa: E402
 
 BLUNTFIN = [os.path.join(SHARED, "bluntfinxyz.bin"), os.path.join(SHARED, "bluntfinq.bin")]
 MIB = 1 << 20
@@ -89,7 +89,7 @@ def main():
             c.check(metacell("verify", out).returncode == 0, f"{mode}: verify")
             c.check(tet_set(out) == expected, f"{mode}: the tets (as point sets) differ from the source container's")
             if mode == "raw":
-                c.check(rss_kb * 1024 < (32 + 64) * MIB, f"raw VTU under --memory 32: peak RSS {rss_kb} kB")
+                c.check(SANITIZED or rss_kb * 1024 < (32 + 64) * MIB, f"raw VTU under --memory 32: peak RSS {rss_kb} kB")
     c.finish()
 
 
