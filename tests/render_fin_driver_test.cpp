@@ -19,6 +19,7 @@
 
 #include "metacell/preprocess.hpp"
 #include "metacell/render.hpp"
+#include "render_test_support.hpp"
 #include "test_files.hpp"
 
 namespace fs = std::filesystem;
@@ -75,14 +76,7 @@ nlohmann::json stats(const std::string& name) {
 
 // RGB over black, as the PFM holds it.
 mr::ImageDifference expect_close(const fs::path& a, const fs::path& b, const std::string& what) {
-  const mr::ImageDifference d = mr::compare_images(mr::read_image(a), mr::read_image(b));
-  std::printf("%s: rmse %.3g %.3g %.3g /255, max %.3g %.3g %.3g /255\n", what.c_str(), d.rmse[0] * 255,
-              d.rmse[1] * 255, d.rmse[2] * 255, d.max_abs[0] * 255, d.max_abs[1] * 255, d.max_abs[2] * 255);
-  for (int c = 0; c < 3; ++c) {
-    EXPECT_LE(d.rmse[c], 0.5 / 255) << what << " channel " << c;
-    EXPECT_LE(d.max_abs[c], 4.0 / 255) << what << " channel " << c;
-  }
-  return d;
+  return metacell::testing::expect_close(mr::read_image(a), mr::read_image(b), what);
 }
 
 struct Summary {

@@ -6,8 +6,10 @@
 
 #include "metacell/preprocess.hpp"
 #include "metacell/render.hpp"
+#include "render_test_support.hpp"
 
 namespace mr = metacell::render;
+using metacell::testing::expect_close;
 namespace fs = std::filesystem;
 
 namespace {
@@ -28,15 +30,6 @@ fs::path container(const std::string& name, std::int64_t metacell_cells) {
   return out;
 }
 
-// Radius over [-1,1]^3 is 0..sqrt(3): several opacity pieces, colour varying.
-mr::TransferFunction test_tf() {
-  mr::TransferFunction tf;
-  tf.color_x = {0, 0.8, 1.7};
-  tf.color = {mr::Vec3{0.1, 0.2, 0.9}, mr::Vec3{0.9, 0.9, 0.9}, mr::Vec3{0.9, 0.1, 0.1}};
-  tf.opacity_x = {0, 0.6, 0.9, 1.3, 1.7};
-  tf.opacity = {0.2, 2.5, 0.1, 1.5, 0.4};
-  return tf;
-}
 
 struct RenderImage : ::testing::Test {
   static void SetUpTestSuite() {
@@ -51,15 +44,6 @@ struct RenderImage : ::testing::Test {
 };
 fs::path RenderImage::path_;
 
-void expect_close(const mr::Image& a, const mr::Image& b, const char* what) {
-  const mr::ImageDifference d = mr::compare_images(a, b);
-  std::printf("%s: rmse %.3g %.3g %.3g /255, max %.3g %.3g %.3g /255\n", what, d.rmse[0] * 255, d.rmse[1] * 255,
-              d.rmse[2] * 255, d.max_abs[0] * 255, d.max_abs[1] * 255, d.max_abs[2] * 255);
-  for (int c = 0; c < 3; ++c) {
-    EXPECT_LE(d.rmse[c], 0.5 / 255) << what << " channel " << c;
-    EXPECT_LE(d.max_abs[c], 4.0 / 255) << what << " channel " << c;
-  }
-}
 
 void expect_finite(const mr::Image& image) {
   for (float v : image.rgba) ASSERT_TRUE(std::isfinite(v));
@@ -76,7 +60,7 @@ double mean_alpha(const mr::Image& image) {
 TEST_F(RenderImage, ContainerHasSeveralMetaCells) { EXPECT_GE(reader.info().metacells, 10); }
 
 TEST_F(RenderImage, TilesMatchReference) {
-  const auto tf = test_tf();
+  const auto tf = metacell::testing::radius_test_tf();
   const mr::View view = default_view();
   const mr::Image ref = mr::render_reference(reader, 0, tf, view);
   // The image is not trivial: the cube covers part of it, and is semi-transparent.
@@ -99,7 +83,7 @@ TEST_F(RenderImage, TilesMatchReference) {
 }
 
 TEST_F(RenderImage, SameImageForEveryTiling) {
-  const auto tf = test_tf();
+  const auto tf = metacell::testing::radius_test_tf();
   const mr::View view = default_view(48, 40);
   std::vector<mr::Image> images;
   std::vector<std::int64_t> reads;
@@ -121,7 +105,7 @@ TEST_F(RenderImage, InvisibleRangeIsNeverRead) {
   // Attenuation only for Radius in (0.8, 1.2): small meta-cells near the centre and the corners
   // lie entirely outside and are skipped unread.
   metacell::format::ContainerReader small(container("synthetic12_small.hdf", 60));
-  mr::TransferFunction tf = test_tf();
+  mr::TransferFunction tf = metacell::testing::radius_test_tf();
   tf.opacity_x = {0.8, 1.0, 1.2};
   tf.opacity = {0, 2.5, 0};
   const mr::View view = default_view();
@@ -132,7 +116,7 @@ TEST_F(RenderImage, InvisibleRangeIsNeverRead) {
   EXPECT_GT(stats.metacells_invisible, 0);
   EXPECT_EQ(stats.metacells_read + stats.metacells_invisible, small.info().metacells);
   mr::TileStats visible_stats;
-  mr::render_tiles(small, 0, test_tf(), view, o, visible_stats);
+  mr::render_tiles(small, 0, metacell::testing::radius_test_tf(), view, o, visible_stats);
   EXPECT_LT(stats.metacells_read, visible_stats.metacells_read);
   EXPECT_LT(stats.bytes_read, visible_stats.bytes_read);
   std::printf("meta-cells read: %lld of %lld (invisible %lld)\n", static_cast<long long>(stats.metacells_read),
@@ -142,7 +126,7 @@ TEST_F(RenderImage, InvisibleRangeIsNeverRead) {
 }
 
 TEST_F(RenderImage, OpaqueTilesTerminateEarly) {
-  mr::TransferFunction tf = test_tf();
+  mr::TransferFunction tf = metacell::testing::radius_test_tf();
   for (double& t : tf.opacity) t = 200;  // opaque within a tet or two
   mr::RenderOptions o;
   o.tiles_x = o.tiles_y = 1;
@@ -156,7 +140,7 @@ TEST_F(RenderImage, OpaqueTilesTerminateEarly) {
 }
 
 TEST_F(RenderImage, CameraInsideTheMeshAndOrthographic) {
-  const auto tf = test_tf();
+  const auto tf = metacell::testing::radius_test_tf();
   mr::Camera inside;
   inside.position = {0.1, -0.2, 0.05};
   inside.focal_point = {1, 0.3, 0.2};
@@ -182,7 +166,7 @@ TEST_F(RenderImage, CameraInsideTheMeshAndOrthographic) {
 }
 
 TEST_F(RenderImage, PngAndPfmRoundTrip) {
-  const auto tf = test_tf();
+  const auto tf = metacell::testing::radius_test_tf();
   mr::RenderOptions o;
   mr::TileStats stats;
   const mr::Image image = mr::render_tiles(reader, 0, tf, default_view(32, 24), o, stats);
@@ -203,7 +187,7 @@ TEST_F(RenderImage, PngAndPfmRoundTrip) {
 // The other tile algorithm (rays clipped against whole tets) against the reference; the default
 // ZSweep face sweep is what the tests above exercise.
 TEST_F(RenderImage, TetClippingMatchesReference) {
-  const auto tf = test_tf();
+  const auto tf = metacell::testing::radius_test_tf();
   mr::RenderOptions o;
   o.face_sweep = false;
   o.opacity_cutoff = 1.0;

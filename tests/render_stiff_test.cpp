@@ -12,9 +12,11 @@
 
 #include "metacell/preprocess.hpp"
 #include "metacell/render.hpp"
+#include "render_test_support.hpp"
 #include "test_files.hpp"
 
 namespace mr = metacell::render;
+using metacell::testing::expect_close;
 namespace fs = std::filesystem;
 
 namespace {
@@ -39,26 +41,7 @@ fs::path write(const metacell::TetMesh& mesh, const std::string& name, std::int6
   return out;
 }
 
-// Radius over [-1,1]^3 is 0..sqrt(3): several opacity pieces, colour varying.
-mr::TransferFunction test_tf() {
-  mr::TransferFunction tf;
-  tf.color_x = {0, 0.8, 1.7};
-  tf.color = {mr::Vec3{0.1, 0.2, 0.9}, mr::Vec3{0.9, 0.9, 0.9}, mr::Vec3{0.9, 0.1, 0.1}};
-  tf.opacity_x = {0, 0.6, 0.9, 1.3, 1.7};
-  tf.opacity = {0.2, 2.5, 0.1, 1.5, 0.4};
-  return tf;
-}
 
-mr::ImageDifference expect_close(const mr::Image& a, const mr::Image& ref, const std::string& what) {
-  const mr::ImageDifference d = mr::compare_images(a, ref);
-  std::printf("%s: rmse %.3g %.3g %.3g /255, max %.3g %.3g %.3g /255\n", what.c_str(), d.rmse[0] * 255,
-              d.rmse[1] * 255, d.rmse[2] * 255, d.max_abs[0] * 255, d.max_abs[1] * 255, d.max_abs[2] * 255);
-  for (int c = 0; c < 3; ++c) {
-    EXPECT_LE(d.rmse[c], 0.5 / 255) << what << " channel " << c;
-    EXPECT_LE(d.max_abs[c], 4.0 / 255) << what << " channel " << c;
-  }
-  return d;
-}
 
 void expect_finite(const mr::Image& image, const std::string& what) {
   std::size_t bad = 0;
@@ -213,7 +196,7 @@ TEST(RenderStiff, FlatTetsGluingMismatchedDiagonals) {
   EXPECT_EQ(metacell::check_conformity(glued), 6 * 2 * n * n);  // only the cube's outer triangles
   EXPECT_EQ(zero_volume_tets(glued), 3 * n * n * (n - 1));
   metacell::format::ContainerReader reader(write(glued, "flat_glued.hdf"));
-  const auto tf = test_tf();
+  const auto tf = metacell::testing::radius_test_tf();
   // Across the flat squares face on, obliquely, and from a camera inside the mesh. The field
   // jumps across each flat tet (its two sides interpolate the square differently); the face sweep
   // cannot tell which of two crossings at one depth belongs to which tet, hence a small error.
@@ -227,7 +210,7 @@ TEST(RenderStiff, FlatTetsOnTheBoundaryAddNothing) {
   EXPECT_EQ(metacell::check_conformity(capped), metacell::check_conformity(clean));
   EXPECT_EQ(zero_volume_tets(capped), 2 * 8 * 8);
   metacell::format::ContainerReader with(write(capped, "flat_capped.hdf")), without(write(clean, "uncapped.hdf"));
-  const auto tf = test_tf();
+  const auto tf = metacell::testing::radius_test_tf();
   // Rays enter through the capped faces (views from +x, +z, oblique) and leave through them (inside).
   for (const auto& [name, view] : stiff_views(with)) {
     EXPECT_GT(expect_both_match_reference(with, tf, view, "flat tets on the boundary, " + name), 0.05);
@@ -250,7 +233,7 @@ TEST(RenderStiff, FlatTetsOnTheBoundaryAddNothing) {
 // renderer, the reference included, still counts the touching tets wrongly.)
 TEST(RenderStiff, RaysThroughEdgesAndVertices) {
   metacell::format::ContainerReader reader(write(synthetic(9), "grid9.hdf"));
-  const auto tf = test_tf();
+  const auto tf = metacell::testing::radius_test_tf();
   // Grid spacing 0.25: 8 pixels over [-1,1] put the centres mid-cube.
   EXPECT_GT(expect_both_match_reference(reader, tf, axis_view(8, 1.0), "rays through edges"), 0.5);
   // A perspective ray from a grid-aligned eye through three mesh vertices (the centre pixel).
@@ -268,7 +251,7 @@ TEST(RenderStiff, RaysThroughEdgesAndVertices) {
 TEST(RenderStiff, ExtremeOpacityScales) {
   metacell::format::ContainerReader reader(write(synthetic(9), "grid9_scales.hdf"));
   const mr::View view(mr::orbit(mr::default_camera(reader.info().bounds), 15, 5, 1.2), 48, 48);
-  mr::TransferFunction dense = test_tf(), thin = test_tf();
+  mr::TransferFunction dense = metacell::testing::radius_test_tf(), thin = metacell::testing::radius_test_tf();
   dense.scale_opacity(1e6);
   thin.scale_opacity(1e-6);
   EXPECT_DOUBLE_EQ(dense.opacity_at(0.6), 2.5e6);
