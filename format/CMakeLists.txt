@@ -7,7 +7,8 @@ add_library(metacell_format
   src/reader.cpp
   src/bbio_stab.cpp
   src/verify.cpp
-  src/storage.cpp)
+  src/storage.cpp
+  src/allocator.cpp)
 target_include_directories(metacell_format PUBLIC include PRIVATE src)
 target_link_libraries(metacell_format PUBLIC MPI::MPI_CXX PRIVATE metacell_hdf5 PkgConfig::ZSTD)
 

@@ -329,6 +329,97 @@ TEST_F(Corrupt, FlippedBitInACompressedChunkIsDetected) {
   EXPECT_TRUE(failed) << "a flipped bit went unnoticed";
 }
 
+std::string file_bytes(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+
+void write_bytes(const fs::path& path, const std::string& bytes) {
+  std::ofstream(path, std::ios::binary | std::ios::trunc).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+}
+
+// The address of an object's header, and its version (H5O_INFO_HDR).
+std::pair<haddr_t, unsigned> object_header(const fs::path& path, const char* name) {
+  hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  H5O_info_t info{};
+  EXPECT_GE(H5Oget_info_by_name2(f, name, &info, H5O_INFO_BASIC | H5O_INFO_HDR, H5P_DEFAULT), 0) << name;
+  H5Fclose(f);
+  return {info.addr, info.hdr.version};
+}
+
+// The bytes of the first chunk of a version-2 object header, checksum included (HDF5 file format
+// specification, "Version 2 Object Header"): "OHDR", version, flags, optional times and attribute
+// phase change values, the chunk's size in 1, 2, 4 or 8 bytes, the messages, the checksum.
+std::size_t object_header_chunk_bytes(const std::string& bytes, haddr_t address) {
+  EXPECT_EQ(bytes.substr(address, 4), "OHDR");
+  const auto flags = static_cast<unsigned char>(bytes[address + 5]);
+  std::size_t position = address + 6 + ((flags & 0x20) ? 16 : 0) + ((flags & 0x10) ? 4 : 0);
+  const std::size_t size_bytes = std::size_t{1} << (flags & 3);
+  std::uint64_t chunk = 0;
+  std::memcpy(&chunk, bytes.data() + position, size_bytes);  // little-endian, like the host
+  position += size_bytes;
+  return position + chunk + 4 - address;
+}
+
+TEST(Format, WrittenWithMetadataChecksums) {
+  const auto path = write_grid(temp_dir() / "checksums.hdf", 6, 200);
+  EXPECT_EQ(file_bytes(path)[8], 3) << "superblock version";
+  for (const char* name : {"/", "/MetaCell", "/VTKHDF", "/VTKHDF/Points", "/MetaCell/Table/PointCount"})
+    EXPECT_EQ(object_header(path, name).second, 2u) << name;
+  // The chunk checksums (zstd frames here) still hold: verify decompresses every chunk.
+  EXPECT_EQ(format::verify(path), "");
+}
+
+// Every bit flip in the superblock or in an object header the reader and verify parse is refused by
+// HDF5's metadata checksums, before the damaged bytes are interpreted.
+TEST(Format, FlippedBitInMetadataIsRefused) {
+  const auto path = write_grid(temp_dir() / "metadata.hdf", 6, 200, format::Compression::none);
+  const std::string good = file_bytes(path);
+  std::vector<std::pair<std::size_t, std::size_t>> ranges{{0, 48}};  // superblock version 3 with 8-byte addresses
+  for (const char* name : {"/MetaCell", "/VTKHDF/Connectivity"}) {  // both parsed by the reader and verify
+    const haddr_t address = object_header(path, name).first;
+    ranges.emplace_back(address, object_header_chunk_bytes(good, address));
+  }
+  const auto flipped = temp_dir() / "flipped.hdf";
+  int refused = 0;
+  for (const auto& [first, count] : ranges) {
+    ASSERT_GT(count, 20u);
+    for (std::size_t at = first; at < first + count; ++at) {
+      std::string bytes = good;
+      bytes[at] = static_cast<char>(bytes[at] ^ (1 << (at % 8)));
+      write_bytes(flipped, bytes);
+      EXPECT_THROW(format::ContainerReader r(flipped), format::FormatError) << "byte " << at;
+      EXPECT_NE(format::verify(flipped), "") << "byte " << at;
+      ++refused;
+    }
+  }
+  EXPECT_GT(refused, 100);
+}
+
+// A container in the file format HDF5 writes by default (superblock 0, no metadata checksums), as
+// 1.0 writers made them: refused before HDF5 parses it.
+TEST(Format, SuperblockWithoutChecksumsIsRefused) {
+  const auto path = write_grid(temp_dir() / "v11.hdf", 6, 200);
+  const auto old = temp_dir() / "superblock0.hdf";
+  fs::remove(old);
+  {
+    hid_t src = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    hid_t dst = H5Fcreate(old.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    for (const char* group : {"/VTKHDF", "/MetaCell"}) EXPECT_GE(H5Ocopy(src, group, dst, group, H5P_DEFAULT, H5P_DEFAULT), 0);
+    H5Fclose(dst);
+    H5Fclose(src);
+  }
+  ASSERT_EQ(file_bytes(old)[8], 0);
+  const std::string expected = "superblock version 0: not a metacell container written with metadata checksums (re-ingest it)";
+  try {
+    format::ContainerReader r(old);
+    FAIL() << "opened a file without metadata checksums";
+  } catch (const format::FormatError& e) {
+    EXPECT_EQ(std::string(e.what()), old.string() + ": " + expected);
+  }
+  EXPECT_EQ(format::verify(old), "I1 " + expected);
+}
+
 TEST(Format, ZstdPluginServesH5dump) {
   const auto path = write_grid(temp_dir() / "dump.hdf", 6, 200);
   const std::string plugin = std::string(METACELL_BINARY_DIR) + "/hdf5-plugins";

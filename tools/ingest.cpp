@@ -45,6 +45,8 @@ void add_ingest(CLI::App& app, int& exit_code) {
   cmd->add_option("--scratch", opt->preprocess.scratch_dir, "folder for temporary run files (default: the output's folder)");
   cmd->add_option("--partition", opt->partition, "kd (the paper's k-d split) | morton (Z-order runs)")
       ->check(CLI::IsMember({"kd", "morton"}));
+  cmd->add_flag("--in-core", opt->in_core,
+                "read the whole input into memory even when its reader streams (same result; for comparing memory use)");
   cmd->add_flag("--force", opt->write.overwrite, "replace an existing output");
   cmd->add_flag("--json", *json, "print the report as JSON");
   cmd->callback([=, &exit_code] {

@@ -104,7 +104,9 @@ IngestResult run_ingest(const IngestOptions& options) {
   auto input_tets = std::make_unique<preprocess::TetFile>(scratch.file("input"));
   TetMesh mesh;
   TetSource tets;
-  if (auto streamed = convert_streamed(inputs, base, result.conversion, [&](TetBatch batch) { input_tets->append(batch); })) {
+  std::optional<TetMesh> streamed;
+  if (!opt.in_core) streamed = convert_streamed(inputs, base, result.conversion, [&](TetBatch batch) { input_tets->append(batch); });
+  if (streamed) {
     mesh = std::move(*streamed);
     input_tets->close();
     tets = input_tets->source();

@@ -20,6 +20,7 @@ struct IngestOptions {
   std::int64_t memory_mb = 0;      // 0: a quarter of the physical memory
   std::string partition = "kd";    // kd | morton
   std::string metacell_size;       // cells ("32768") or bytes with a unit ("2MiB"); empty: the default
+  bool in_core = false;            // convert the input in memory even when its reader streams (comparisons)
 };
 
 struct IngestResult {

@@ -12,9 +12,6 @@
 
 namespace metacell {
 namespace detail {
-namespace {
-
-constexpr std::string_view kSyntheticPrefix = "synthetic:";
 
 std::string lower_extension(const std::filesystem::path& file) {
   std::string ext = file.extension().string();
@@ -22,17 +19,21 @@ std::string lower_extension(const std::filesystem::path& file) {
   return ext;
 }
 
+void require_readable(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw InputError(file, "", "cannot open the file");
+}
+
+namespace {
+
+constexpr std::string_view kSyntheticPrefix = "synthetic:";
+
 bool is_synthetic(const std::vector<std::filesystem::path>& inputs) {
   return inputs.size() == 1 && inputs[0].string().starts_with(kSyntheticPrefix);
 }
 
 bool one_of(const std::string& ext, std::initializer_list<std::string_view> list) {
   return std::find(list.begin(), list.end(), ext) != list.end();
-}
-
-void require_readable(const std::filesystem::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(file, "", "cannot open the file");
 }
 
 void require_count(const std::vector<std::filesystem::path>& inputs, std::size_t count, const std::string& format) {
@@ -68,11 +69,33 @@ CellMesh dispatch(const std::vector<std::filesystem::path>& inputs, const Conver
                        ".ex2/.e/.exo, .stl .obj .ply .off .poly, .csv/.xyz points, synthetic:N");
 }
 
+void report_progress(const ConvertOptions& options, double fraction) {
+  if (options.progress) options.progress(fraction);
+}
+
+void fill_report(const TetMesh& mesh, ConversionReport& report) {
+  // Called on the returned mesh, so these count after degenerate removal and refinement
+  // (tets_out counts the split before either).
+  report.points_out = static_cast<std::int64_t>(mesh.points.size());
+  report.points_final = static_cast<std::int64_t>(mesh.points.size());
+  report.tets_final = static_cast<std::int64_t>(mesh.tets.size());
+  report.precision = mesh.points_need_float64 ? "float64" : "float32";
+  if (mesh.fields.empty()) return;
+  const PointField& field = mesh.fields.front();
+  report.field = field.name;
+  if (field.values.empty()) return;
+  const auto [lo, hi] = std::minmax_element(field.values.begin(), field.values.end());
+  report.field_min = *lo;
+  report.field_max = *hi;
+}
+
 std::string joined(const std::vector<std::string>& names) {
   std::string text;
   for (const auto& name : names) text += (text.empty() ? "" : ", ") + name;
   return text;
 }
+
+}  // namespace
 
 // Keeps the requested fields only (all point fields when none is requested); unknown names are
 // an InputError that lists what the input offers. Requested cell fields stay as cell fields.
@@ -113,28 +136,6 @@ void order_fields(TetMesh& mesh, const std::vector<std::string>& wanted) {
       if (field.name == name) ordered.push_back(std::move(field));
   mesh.fields = std::move(ordered);
 }
-
-void report_progress(const ConvertOptions& options, double fraction) {
-  if (options.progress) options.progress(fraction);
-}
-
-void fill_report(const TetMesh& mesh, ConversionReport& report) {
-  // Called on the returned mesh, so these count after degenerate removal and refinement
-  // (tets_out counts the split before either).
-  report.points_out = static_cast<std::int64_t>(mesh.points.size());
-  report.points_final = static_cast<std::int64_t>(mesh.points.size());
-  report.tets_final = static_cast<std::int64_t>(mesh.tets.size());
-  report.precision = mesh.points_need_float64 ? "float64" : "float32";
-  if (mesh.fields.empty()) return;
-  const PointField& field = mesh.fields.front();
-  report.field = field.name;
-  if (field.values.empty()) return;
-  const auto [lo, hi] = std::minmax_element(field.values.begin(), field.values.end());
-  report.field_min = *lo;
-  report.field_max = *hi;
-}
-
-}  // namespace
 
 std::vector<double> average_tet_values_to_points(const TetMesh& mesh, const std::vector<double>& tet_values) {
   std::vector<double> weighted(mesh.points.size(), 0.0), weight(mesh.points.size(), 0.0);
@@ -265,51 +266,6 @@ TetMesh convert(const std::vector<std::filesystem::path>& inputs, const ConvertO
   detail::fill_report(mesh, report);
   detail::report_progress(options, 1.0);
   return mesh;
-}
-
-std::optional<TetMesh> convert_streamed(const std::vector<std::filesystem::path>& inputs, const ConvertOptions& options,
-                                        ConversionReport& report, const TetSink& sink) {
-  if (inputs.size() != 1 || detail::lower_extension(inputs[0]) != ".vtu") return std::nullopt;
-  detail::require_readable(inputs[0]);
-  ConversionReport probe;
-  std::optional<detail::StreamedTets> streamed = detail::stream_vtu_tets(inputs[0], options, probe);
-  if (!streamed) return std::nullopt;
-  detail::select_fields(streamed->vertices, options.fields, inputs[0]);
-  if (!streamed->vertices.cell_fields.empty()) return std::nullopt;  // averaging cell fields needs the tets in memory
-  report = probe;
-
-  TetMesh vertices;
-  vertices.points = std::move(streamed->vertices.points);
-  vertices.fields = std::move(streamed->vertices.point_fields);
-  const std::vector<std::int64_t> representative = detail::coincident_representatives(vertices.points);
-  for (std::size_t p = 0; p < representative.size(); ++p)
-    if (representative[p] != static_cast<std::int64_t>(p)) ++report.merged_points;
-  if (report.merged_points > 0) detail::merge_field_values(vertices, representative, report);
-  detail::order_fields(vertices, options.fields);
-
-  std::vector<std::array<std::int64_t, 4>> kept;
-  streamed->source([&](TetBatch batch) {
-    kept.clear();
-    for (auto tet : batch) {
-      for (auto& v : tet) v = representative[static_cast<std::size_t>(v)];
-      if (detail::orient_one(vertices.points, tet, report)) kept.push_back(tet);
-    }
-    report.tets_out += static_cast<std::int64_t>(batch.size());
-    report.tets_final += static_cast<std::int64_t>(kept.size());
-    sink(kept);
-  });
-  if (report.tets_final == 0) throw InputError(inputs[0], "", "no 3-D cells to convert");
-  if (!vertices.fields.empty()) {
-    report.field = vertices.fields.front().name;
-    const auto [lo, hi] = std::minmax_element(vertices.fields.front().values.begin(), vertices.fields.front().values.end());
-    if (lo != vertices.fields.front().values.end()) {
-      report.field_min = *lo;
-      report.field_max = *hi;
-    }
-  }
-  report.notes.push_back(streamed->from_file ? "streamed: the connectivity was read from the file in chunks, never whole"
-                                             : "tets passed on one by one (inline arrays are held in the XML text)");
-  return vertices;
 }
 
 }  // namespace metacell

@@ -5,10 +5,14 @@
 // time step — replaces an earlier one; 3-component views become NAME_X/_Y/_Z/_Magnitude). 0-, 1- and
 // 2-D elements are counted and skipped. Higher-order nodes are reordered from Gmsh's to VTK's order.
 #include <bit>
+#include <functional>
+#include <memory>
+#include <span>
 #include <optional>
 #include <unordered_map>
 
 #include "field_expression.hpp"
+#include "mapped_file.hpp"
 #include "reader_support.hpp"
 #include "readers.hpp"
 
@@ -52,12 +56,13 @@ const GmshElementType* element_type(int gmsh) {
 // Reads numbers either as ASCII tokens or as binary values; binary stretches are embedded in the text.
 class GmshInput {
  public:
-  GmshInput(const fs::path& file, std::string_view text) : file_(file), text_(file, text) {}
+  GmshInput(const fs::path& file, std::string_view text, MappedFile* map = nullptr) : file_(file), text_(file, text), map_(map) {}
 
   TextScanner& text() { return text_; }
   const fs::path& file() const { return file_; }
   bool binary() const { return binary_; }
   void set_binary(bool binary, bool swap) { binary_ = binary; swap_ = swap; }
+  bool swapped() const { return swap_; }
 
   // Binary data starts right after the newline that ends the last ASCII line.
   void begin_binary() {
@@ -68,6 +73,11 @@ class GmshInput {
     bytes_.reset();
   }
   std::string place() const { return bytes_ ? bytes_->place() : text_.place(); }
+  std::size_t position() const { return bytes_ ? bytes_->position() : text_.position(); }
+  // The pages before the read position leave the resident set (a pass over a big file stays flat).
+  void release_consumed() {
+    if (map_ != nullptr) map_->release_before(position());
+  }
   [[noreturn]] void fail(const std::string& what) const { throw InputError(file_, place(), what); }
 
   std::int64_t read_int(std::string_view what) {
@@ -97,6 +107,7 @@ class GmshInput {
   bool binary_ = false;
   bool swap_ = false;
   std::optional<ByteReader> bytes_;
+  MappedFile* map_;
 };
 
 struct RawElement {
@@ -104,8 +115,14 @@ struct RawElement {
   std::size_t first_node;  // into GmshMesh::element_nodes (node tags)
 };
 
+// An element as read: its type and node tags.
+using ElementVisitor = std::function<void(const GmshElementType&, std::span<const std::int64_t>)>;
+
 struct GmshMesh {
   double version = 0;
+  ElementVisitor on_element;  // when set, elements go here instead of being kept
+  std::vector<std::int64_t> tags;  // the element being read
+  std::int64_t elements_read = 0;
   std::unordered_map<std::int64_t, std::int64_t> index_of_tag;
   std::vector<std::array<double, 3>> points;
   std::vector<RawElement> elements;
@@ -202,9 +219,16 @@ const GmshElementType& checked_type(GmshInput& in, std::int64_t number) {
 }
 
 void add_element(GmshInput& in, GmshMesh& mesh, const GmshElementType& type, bool size_tags) {
-  mesh.elements.push_back({&type, mesh.element_nodes.size()});
-  for (int k = 0; k < type.nodes; ++k)
-    mesh.element_nodes.push_back(size_tags ? in.read_size("element node tag") : in.read_int("element node tag"));
+  if (++mesh.elements_read % 4096 == 0) in.release_consumed();
+  if (!mesh.on_element) {
+    mesh.elements.push_back({&type, mesh.element_nodes.size()});
+    for (int k = 0; k < type.nodes; ++k)
+      mesh.element_nodes.push_back(size_tags ? in.read_size("element node tag") : in.read_int("element node tag"));
+    return;
+  }
+  mesh.tags.resize(static_cast<std::size_t>(type.nodes));
+  for (std::int64_t& tag : mesh.tags) tag = size_tags ? in.read_size("element node tag") : in.read_int("element node tag");
+  mesh.on_element(type, mesh.tags);
 }
 
 void read_elements_v2(GmshInput& in, GmshMesh& mesh) {
@@ -332,38 +356,48 @@ void skip_section(GmshInput& in, const std::string& name) {
   in.text().set_position(found + end.size());
 }
 
+// Element e's nodes as point indices in VTK order (`nodes` is scratch); false for an element type
+// VTK has no equivalent of (counted by the caller).
+bool element_cell(GmshInput& in, const std::unordered_map<std::int64_t, std::int64_t>& index_of_tag, std::size_t e,
+                  const GmshElementType& type, std::span<const std::int64_t> tags, std::vector<std::int64_t>& nodes,
+                  std::vector<std::int64_t>& ordered) {
+  nodes.clear();
+  for (const std::int64_t tag : tags) {
+    const auto found = index_of_tag.find(tag);
+    if (found == index_of_tag.end())
+      throw InputError(in.file(), "$Elements, element " + std::to_string(e), "refers to unknown node tag " + std::to_string(tag));
+    nodes.push_back(found->second);
+  }
+  if (type.vtk == 0) return false;
+  ordered.clear();
+  if (type.gmsh_index_of_vtk.empty()) ordered = nodes;
+  else
+    for (const int k : type.gmsh_index_of_vtk) ordered.push_back(nodes[static_cast<std::size_t>(k)]);
+  return true;
+}
+
 CellMesh build_cell_mesh(GmshInput& in, GmshMesh& mesh) {
   CellMesh cells;
   cells.points = std::move(mesh.points);
   cells.points_were_float64 = true;
   cells.point_fields = std::move(mesh.fields);
-  std::vector<std::int64_t> nodes;
+  std::vector<std::int64_t> nodes, ordered;
   for (std::size_t e = 0; e < mesh.elements.size(); ++e) {
     const GmshElementType& type = *mesh.elements[e].type;
-    nodes.clear();
-    for (int k = 0; k < type.nodes; ++k) {
-      const std::int64_t tag = mesh.element_nodes[mesh.elements[e].first_node + static_cast<std::size_t>(k)];
-      const auto found = mesh.index_of_tag.find(tag);
-      if (found == mesh.index_of_tag.end())
-        throw InputError(in.file(), "$Elements, element " + std::to_string(e), "refers to unknown node tag " + std::to_string(tag));
-      nodes.push_back(found->second);
-    }
-    if (type.vtk == 0) continue;  // counted by the caller
-    std::vector<std::int64_t> ordered;
-    if (type.gmsh_index_of_vtk.empty()) ordered = nodes;
-    else
-      for (const int k : type.gmsh_index_of_vtk) ordered.push_back(nodes[static_cast<std::size_t>(k)]);
-    io::append_cell(cells, type.vtk, ordered);
+    const std::span<const std::int64_t> tags(mesh.element_nodes.data() + mesh.elements[e].first_node, static_cast<std::size_t>(type.nodes));
+    if (element_cell(in, mesh.index_of_tag, e, type, tags, nodes, ordered)) io::append_cell(cells, type.vtk, ordered);
   }
   return cells;
 }
 
-}  // namespace
+// Where an $Elements section starts (after its name), to read it again.
+struct SectionMark {
+  std::size_t offset = 0, line = 1;
+};
 
-CellMesh read_gmsh(const std::filesystem::path& file, const ConvertOptions& options, ConversionReport& report) {
-  const std::string content = io::read_whole_file(file);
-  GmshInput in(file, content);
-  GmshMesh mesh;
+// Reads the whole file; with mesh.on_element set the elements are passed there, not kept, and
+// the $Elements sections are marked.
+void read_sections(GmshInput& in, GmshMesh& mesh, std::vector<SectionMark>* elements) {
   TextScanner& text = in.text();
   if (text.at_end() || text.peek_token() != "$MeshFormat")
     text.fail("not a Gmsh file: it must start with $MeshFormat");
@@ -382,6 +416,7 @@ CellMesh read_gmsh(const std::filesystem::path& file, const ConvertOptions& opti
       v4 ? read_nodes_v4(in, mesh) : read_nodes_v2(in, mesh);
       have_nodes = true;
     } else if (name == "Elements") {
+      if (elements != nullptr) elements->push_back({text.position(), text.line()});
       v4 ? read_elements_v4(in, mesh) : read_elements_v2(in, mesh);
       have_elements = true;
     } else if (name == "NodeData") {
@@ -394,7 +429,59 @@ CellMesh read_gmsh(const std::filesystem::path& file, const ConvertOptions& opti
     expect_section_end(in, name);
   }
   if (!have_nodes || !have_elements) text.fail("the file has no $Nodes or no $Elements section");
+}
 
+// What a replay of the $Elements sections needs from the first pass.
+struct GmshElements {
+  fs::path file;
+  double version = 0;
+  bool binary = false, swap = false;
+  std::vector<SectionMark> sections;
+  std::unordered_map<std::int64_t, std::int64_t> index_of_tag;
+  std::int64_t points = 0;
+};
+
+// The elements read again from their sections, as cells in chunks (checked as finish_cells()
+// checks them; elements VTK has no type for and 2-D cells counted as skipped).
+void replay_elements(const GmshElements& source, const CellChunkSink& sink, ConversionReport& report) {
+  MappedFile content(source.file);
+  GmshInput in(source.file, content.bytes(), &content);
+  in.set_binary(source.binary, source.swap);
+  GmshMesh mesh;
+  mesh.version = source.version;
+  CellMesh chunk;
+  std::int64_t first = 0, element = 0;
+  std::vector<std::int64_t> nodes, ordered;
+  auto flush = [&] {
+    if (chunk.types.empty()) return;
+    const std::int64_t count = static_cast<std::int64_t>(chunk.types.size());
+    io::finish_cell_chunk(chunk, first, source.points, source.file, report);
+    sink(chunk, first);
+    first += count;
+    chunk = CellMesh{};
+  };
+  mesh.on_element = [&](const GmshElementType& type, std::span<const std::int64_t> tags) {
+    if (element_cell(in, source.index_of_tag, static_cast<std::size_t>(element++), type, tags, nodes, ordered)) {
+      io::append_cell(chunk, type.vtk, ordered);
+    } else {
+      ++report.cells_skipped_by_type["gmsh_type_" + std::to_string(type.gmsh)];
+    }
+    if (static_cast<std::int64_t>(chunk.types.size()) == kCellChunk) flush();
+  };
+  for (const SectionMark& section : source.sections) {
+    in.text().resume_at(section.offset, section.line);
+    mesh.version >= 4 ? read_elements_v4(in, mesh) : read_elements_v2(in, mesh);
+  }
+  flush();
+}
+
+}  // namespace
+
+CellMesh read_gmsh(const std::filesystem::path& file, const ConvertOptions& options, ConversionReport& report) {
+  MappedFile content(file);
+  GmshInput in(file, content.bytes(), &content);
+  GmshMesh mesh;
+  read_sections(in, mesh, nullptr);
   // Elements without a VTK equivalent are counted here; the rest go through finish_cells.
   for (const RawElement& element : mesh.elements)
     if (element.type->vtk == 0) ++report.cells_skipped_by_type["gmsh_type_" + std::to_string(element.type->gmsh)];
@@ -403,6 +490,33 @@ CellMesh read_gmsh(const std::filesystem::path& file, const ConvertOptions& opti
   io::finish_cells(cells, file, report);
   keep_requested_fields(cells, options, file);
   return cells;
+}
+
+std::optional<StreamedCells> stream_gmsh(const std::filesystem::path& file, const ConvertOptions& options, ConversionReport& report) {
+  auto elements = std::make_shared<GmshElements>();
+  StreamedCells streamed;
+  {
+    MappedFile content(file);
+    GmshInput in(file, content.bytes(), &content);
+    GmshMesh mesh;
+    mesh.on_element = [&](const GmshElementType&, std::span<const std::int64_t>) { ++streamed.cells; };
+    read_sections(in, mesh, &elements->sections);
+    elements->file = file;
+    elements->version = mesh.version;
+    elements->binary = in.binary();
+    elements->swap = in.swapped();
+    elements->index_of_tag = std::move(mesh.index_of_tag);
+    elements->points = static_cast<std::int64_t>(mesh.points.size());
+    streamed.vertices.points = std::move(mesh.points);
+    streamed.vertices.points_were_float64 = true;
+    streamed.vertices.point_fields = std::move(mesh.fields);
+  }
+  report.reader = "gmsh";
+  io::finish_points(streamed.vertices, file);
+  keep_requested_fields(streamed.vertices, options, file);
+  streamed.note = "streamed: the $Elements were read from the file in chunks, never whole";
+  streamed.chunks = [elements](const CellChunkSink& sink, ConversionReport& counts) { replay_elements(*elements, sink, counts); };
+  return streamed;
 }
 
 }  // namespace metacell::detail

@@ -1,5 +1,6 @@
 // merge_points.cpp — weld exactly coincident points, then drop points no tet uses.
 #include <algorithm>
+#include <map>
 #include <numeric>
 #include <string>
 
@@ -8,18 +9,23 @@
 namespace metacell {
 namespace detail {
 
-// For every point, the lowest-index point with the same coordinates (itself when unique).
-// Coordinates compare by value, so +0.0 and -0.0 are one point; readers reject NaN.
-std::vector<std::int64_t> coincident_representatives(const std::vector<std::array<double, 3>>& points) {
+namespace {
+
+// Point indices sorted by (coordinates, index): each coincident group together, lowest index first.
+std::vector<std::int64_t> coordinate_order(const std::vector<std::array<double, 3>>& points) {
   std::vector<std::int64_t> order(points.size());
   std::iota(order.begin(), order.end(), 0);
-  // Sorting by (coordinates, index) puts each group together with its lowest index first.
   std::sort(order.begin(), order.end(), [&](std::int64_t a, std::int64_t b) {
     const auto& p = points[static_cast<std::size_t>(a)];
     const auto& q = points[static_cast<std::size_t>(b)];
     if (p != q) return p < q;
     return a < b;
   });
+  return order;
+}
+
+std::vector<std::int64_t> representatives_in_order(const std::vector<std::array<double, 3>>& points,
+                                                   const std::vector<std::int64_t>& order) {
   std::vector<std::int64_t> representative(points.size());
   for (std::size_t i = 0; i < order.size();) {
     std::size_t j = i;
@@ -29,6 +35,32 @@ std::vector<std::int64_t> coincident_representatives(const std::vector<std::arra
     i = j;
   }
   return representative;
+}
+
+}  // namespace
+
+// For every point, the lowest-index point with the same coordinates (itself when unique).
+// Coordinates compare by value, so +0.0 and -0.0 are one point; readers reject NaN.
+std::vector<std::int64_t> coincident_representatives(const std::vector<std::array<double, 3>>& points) {
+  return representatives_in_order(points, coordinate_order(points));
+}
+
+CoincidentPoints::CoincidentPoints(const std::vector<std::array<double, 3>>& points)
+    : order_(coordinate_order(points)), representative_(representatives_in_order(points, order_)) {}
+
+void CoincidentPoints::extend(const std::vector<std::array<double, 3>>& points) {
+  for (std::size_t p = representative_.size(); p < points.size(); ++p) {
+    const auto& point = points[p];
+    // The lowest coincident index is an original point if there is one, else an earlier appended one.
+    const auto found = std::lower_bound(order_.begin(), order_.end(), point, [&](std::int64_t a, const std::array<double, 3>& q) {
+      return points[static_cast<std::size_t>(a)] < q;
+    });
+    if (found != order_.end() && points[static_cast<std::size_t>(*found)] == point) {
+      representative_.push_back(*found);
+      continue;
+    }
+    representative_.push_back(appended_.emplace(point, static_cast<std::int64_t>(p)).first->second);
+  }
 }
 
 // Merged points with different field values get the mean of the group; the count is reported.

@@ -202,21 +202,24 @@ namespace {
   throw InputError(file, "cell " + std::to_string(c), what);
 }
 
-void validate_cell(const CellMesh& mesh, const std::filesystem::path& file, std::size_t c) {
+void validate_cell_nodes(const std::filesystem::path& file, std::size_t c, std::uint8_t type, const std::int64_t* node,
+                         std::int64_t nodes, std::int64_t points) {
+  const int expected = cell_node_count(type);
+  if (expected > 0 && nodes != expected)
+    cell_error(file, c, cell_type_name(type) + " has " + std::to_string(nodes) + " nodes, expected " + std::to_string(expected));
+  for (std::int64_t k = 0; k < nodes; ++k)
+    if (node[k] < 0 || node[k] >= points)
+      cell_error(file, c, "point index " + std::to_string(node[k]) + " out of range [0, " + std::to_string(points) + ")");
+}
+
+void validate_cell(const CellMesh& mesh, const std::filesystem::path& file, std::size_t c, std::size_t number,
+                   std::int64_t points) {
   const std::uint8_t type = mesh.types[c];
-  const int dimension = cell_dimension(type);
-  if (dimension < 0) cell_error(file, c, "unsupported cell type " + std::to_string(type));
+  if (cell_dimension(type) < 0) cell_error(file, number, "unsupported cell type " + std::to_string(type));
   const std::int64_t begin = mesh.offsets[c], end = mesh.offsets[c + 1];
   if (begin < 0 || end < begin || end > static_cast<std::int64_t>(mesh.connectivity.size()))
-    cell_error(file, c, "cell offsets out of range");
-  const int expected = cell_node_count(type);
-  if (expected > 0 && end - begin != expected)
-    cell_error(file, c, cell_type_name(type) + " has " + std::to_string(end - begin) + " nodes, expected " + std::to_string(expected));
-  const auto points = static_cast<std::int64_t>(mesh.points.size());
-  for (std::int64_t k = begin; k < end; ++k)
-    if (mesh.connectivity[static_cast<std::size_t>(k)] < 0 || mesh.connectivity[static_cast<std::size_t>(k)] >= points)
-      cell_error(file, c, "point index " + std::to_string(mesh.connectivity[static_cast<std::size_t>(k)]) + " out of range [0, " +
-                              std::to_string(points) + ")");
+    cell_error(file, number, "cell offsets out of range");
+  validate_cell_nodes(file, number, type, mesh.connectivity.data() + begin, end - begin, points);
 }
 
 void count_types(const std::vector<std::uint8_t>& types, std::map<std::string, std::int64_t>& counts) {
@@ -227,10 +230,7 @@ void count_types(const std::vector<std::uint8_t>& types, std::map<std::string, s
 }
 }  // namespace
 
-void finish_cells(CellMesh& mesh, const std::filesystem::path& file, ConversionReport& report) {
-  if (mesh.offsets.empty()) mesh.offsets.push_back(0);
-  if (mesh.offsets.size() != mesh.types.size() + 1)
-    throw InputError(file, "cells", "offsets and types disagree in length");
+void finish_points(const CellMesh& mesh, const std::filesystem::path& file) {
   for (std::size_t p = 0; p < mesh.points.size(); ++p)
     if (!is_finite_point(mesh.points[p]))
       throw InputError(file, "point " + std::to_string(p), "coordinate is NaN or infinite");
@@ -242,6 +242,36 @@ void finish_cells(CellMesh& mesh, const std::filesystem::path& file, ConversionR
       if (!std::isfinite(field.values[p]))
         throw InputError(file, "field " + field.name + ", point " + std::to_string(p), "value is NaN or infinite");
   }
+}
+
+void finish_cell_chunk(CellMesh& chunk, std::int64_t first_cell, std::int64_t points, const std::filesystem::path& file,
+                       ConversionReport& report) {
+  if (chunk.offsets.empty()) chunk.offsets.push_back(0);
+  bool all_volume_cells = true;
+  for (std::size_t c = 0; c < chunk.types.size(); ++c) {
+    validate_cell(chunk, file, c, static_cast<std::size_t>(first_cell) + c, points);
+    all_volume_cells = all_volume_cells && cell_dimension(chunk.types[c]) == 3;
+  }
+  if (all_volume_cells) return;
+  CellMesh kept;
+  kept.offsets.push_back(0);
+  for (std::size_t c = 0; c < chunk.types.size(); ++c) {
+    if (cell_dimension(chunk.types[c]) < 3) {
+      ++report.cells_skipped_by_type[cell_type_name(chunk.types[c])];
+      continue;
+    }
+    append_cell(kept, chunk.types[c],
+                std::span(chunk.connectivity).subspan(static_cast<std::size_t>(chunk.offsets[c]),
+                                                      static_cast<std::size_t>(chunk.offsets[c + 1] - chunk.offsets[c])));
+  }
+  chunk = std::move(kept);
+}
+
+void finish_cells(CellMesh& mesh, const std::filesystem::path& file, ConversionReport& report) {
+  if (mesh.offsets.empty()) mesh.offsets.push_back(0);
+  if (mesh.offsets.size() != mesh.types.size() + 1)
+    throw InputError(file, "cells", "offsets and types disagree in length");
+  finish_points(mesh, file);
   // Cell fields hold the unstructured cells first, then the structured blocks' cells.
   std::size_t block_cells = 0;
   for (const StructuredBlock& block : mesh.blocks)
@@ -257,7 +287,7 @@ void finish_cells(CellMesh& mesh, const std::filesystem::path& file, ConversionR
   // Usually every cell is 3-D: validate and count without copying the (possibly huge) arrays.
   bool all_volume_cells = true;
   for (std::size_t c = 0; c < mesh.types.size(); ++c) {
-    validate_cell(mesh, file, c);
+    validate_cell(mesh, file, c, c, static_cast<std::int64_t>(mesh.points.size()));
     all_volume_cells = all_volume_cells && cell_dimension(mesh.types[c]) == 3;
   }
   for (const CellField& field : mesh.cell_fields)

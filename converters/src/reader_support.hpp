@@ -37,6 +37,11 @@ class TextScanner {
 
   std::size_t position() const { return pos_; }
   void set_position(std::size_t pos);  // forward only: keeps the line count right
+  // Jumps to a place an earlier scan reached, with the line it counted there (to read a section again).
+  void resume_at(std::size_t pos, std::size_t line) {
+    pos_ = std::min(pos, text_.size());
+    line_ = line;
+  }
   std::size_t line() const { return line_; }
   std::size_t remaining() const { return text_.size() - pos_; }
   std::string_view text() const { return text_; }
@@ -104,6 +109,14 @@ void append_cell(CellMesh& mesh, std::uint8_t vtk_type, std::span<const std::int
 // their cell-field values (counted in cells_skipped_by_type), rejects non-finite coordinates, and
 // fills the report's input counters.
 void finish_cells(CellMesh& mesh, const std::filesystem::path& file, ConversionReport& report);
+
+// The point checks of finish_cells() (finite coordinates, point fields of the right size and
+// finite), for readers that stream their cells and check each chunk with finish_cell_chunk().
+void finish_points(const CellMesh& mesh, const std::filesystem::path& file);
+// finish_cells() for a chunk of cells numbered from first_cell, over `points` points: validates
+// every cell, drops the 0-, 1- and 2-D ones (counted in cells_skipped_by_type). No cell fields.
+void finish_cell_chunk(CellMesh& chunk, std::int64_t first_cell, std::int64_t points, const std::filesystem::path& file,
+                       ConversionReport& report);
 
 // A multi-component array becomes NAME_X, NAME_Y, NAME_Z (NAME_0, NAME_1... beyond 3 components)
 // plus NAME_Magnitude; one component stays NAME. values are tuple-major.

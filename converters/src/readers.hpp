@@ -6,6 +6,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -37,6 +38,30 @@ struct StreamedTets {
 };
 std::optional<StreamedTets> stream_vtu_tets(const std::filesystem::path& file, const ConvertOptions& options,
                                             ConversionReport& report);
+// A reader's unstructured cells in chunks, for convert_streamed(): each chunk is a CellMesh of
+// types/offsets/connectivity only (offsets from 0), already validated as convert()'s reader
+// validates them (2-D cells dropped and counted where that reader drops them), first_cell its
+// first cell's number for messages. The cells it drops are counted in the report it is given. The
+// source may be replayed; each call reads the file again.
+using CellChunkSink = std::function<void(const CellMesh& chunk, std::int64_t first_cell)>;
+using CellChunkSource = std::function<void(const CellChunkSink&, ConversionReport&)>;
+struct StreamedCells {
+  CellMesh vertices;        // points, point and cell fields, structured blocks; no unstructured cells
+  CellChunkSource chunks;   // the unstructured cells (empty: there are none)
+  std::int64_t cells = 0;   // unstructured cells the source delivers (before any are dropped)
+  std::string note;         // how the cells are read, for the report
+};
+// The streaming passes of the readers below: points and fields read, cells left in the file.
+// std::nullopt where the layout does not stream (then convert() reads the file).
+std::optional<StreamedCells> stream_vtk_legacy(const std::filesystem::path& file, const ConvertOptions& options,
+                                               ConversionReport& report);
+std::optional<StreamedCells> stream_gmsh(const std::filesystem::path& file, const ConvertOptions& options,
+                                         ConversionReport& report);
+std::optional<StreamedCells> stream_tetgen(const std::vector<std::filesystem::path>& inputs, const ConvertOptions& options,
+                                           ConversionReport& report);
+// Cells per chunk the streaming readers deliver.
+constexpr std::int64_t kCellChunk = 1 << 15;
+
 // Gmsh .msh.
 CellMesh read_gmsh(const std::filesystem::path& file, const ConvertOptions& options, ConversionReport& report);
 // TetGen .node + .ele.

@@ -7,13 +7,19 @@
 // so bad input gets a message naming the edge or the triangles and the opt-in repair
 // (--surface-repair wrap: CGAL's alpha wrap, surface_wrap.cpp, which then replaces the surface). The
 // self-intersection test is ours because Debian's TetGen 1.5.0 crashes while unwinding from its own
-// self-intersection error; its other failures (an int exit code thrown) become InputErrors here.
+// self-intersection error; TetGen runs in a child process (isolated_call.hpp), so its other failures
+// (an int exit code thrown, or a crash) become InputErrors here.
 #include <tetgen.h>
 
+#include <cstring>
 #include <memory>
 #include <sstream>
+#include <stdexcept>
+#include <type_traits>
+#include <utility>
 
 #include "field_expression.hpp"
+#include "isolated_call.hpp"
 #include "reader_support.hpp"
 #include "readers.hpp"
 #include "surface_geometry.hpp"
@@ -116,14 +122,61 @@ void require_extent(const PolygonSurface& surface, const fs::path& file) {
   }
 }
 
-void run_tetgen(const fs::path& file, const ConvertOptions& options, tetgenio& in, tetgenio& out) {
-  std::string switches = tetgen_switches(options);
+// TetGen's output as the child process sends it: the point and tet counts, then the arrays.
+static_assert(std::is_same_v<REAL, double>, "TetGen's points are sent as doubles");
+struct TetgenMesh {
+  std::vector<std::array<double, 3>> points;
+  std::vector<std::array<int, 4>> tets;
+};
+
+// In the child: meshes the surface and writes the result; a TetGen error becomes an exception.
+void tetrahedralize_and_send(const PolygonSurface& surface, std::string switches, const IsolatedWriter& write) {
+  tetgenio in, out;
+  fill_tetgen_input(surface, in);
   try {
     tetrahedralize(switches.data(), &in, &out);
   } catch (int code) {
-    throw InputError(file, "surface (tetgen -" + switches + ")", tetgen_failure(code));
+    throw std::runtime_error(tetgen_failure(code));
   }
-  if (out.numberoftetrahedra <= 0) throw InputError(file, "surface", "TetGen produced no tetrahedra");
+  if (out.numberoftetrahedra <= 0) throw std::runtime_error("TetGen produced no tetrahedra");
+  const std::array<std::int64_t, 2> counts{out.numberofpoints, out.numberoftetrahedra};
+  write({reinterpret_cast<const char*>(counts.data()), sizeof counts});
+  write({reinterpret_cast<const char*>(out.pointlist), 3 * sizeof(REAL) * static_cast<std::size_t>(out.numberofpoints)});
+  std::vector<std::array<int, 4>> tets(static_cast<std::size_t>(out.numberoftetrahedra));
+  const auto corners = static_cast<std::size_t>(out.numberofcorners);
+  for (std::size_t t = 0; t < tets.size(); ++t)
+    for (std::size_t k = 0; k < 4; ++k) tets[t][k] = out.tetrahedronlist[corners * t + k];
+  write({reinterpret_cast<const char*>(tets.data()), sizeof(tets[0]) * tets.size()});
+}
+
+// In the parent: the child's bytes back into arrays (false if they do not add up).
+bool decode_tetgen_mesh(const std::string& bytes, TetgenMesh& mesh) {
+  std::array<std::int64_t, 2> counts{};
+  if (bytes.size() < sizeof counts) return false;
+  std::memcpy(counts.data(), bytes.data(), sizeof counts);
+  if (counts[0] < 0 || counts[1] < 0) return false;
+  const auto points = static_cast<std::size_t>(counts[0]), tets = static_cast<std::size_t>(counts[1]);
+  const std::size_t points_bytes = points * sizeof(mesh.points[0]), tets_bytes = tets * sizeof(mesh.tets[0]);
+  if (bytes.size() != sizeof counts + points_bytes + tets_bytes) return false;
+  mesh.points.resize(points);
+  mesh.tets.resize(tets);
+  std::memcpy(mesh.points.data(), bytes.data() + sizeof counts, points_bytes);
+  std::memcpy(mesh.tets.data(), bytes.data() + sizeof counts + points_bytes, tets_bytes);
+  return true;
+}
+
+// TetGen 1.5.0 crashes the process on some surfaces it refuses (it throws, then its destructors
+// read uninitialised memory pools), and the cases cannot all be foreseen: it runs in a child
+// process, so a crash there is one more way of refusing the surface.
+TetgenMesh run_tetgen(const fs::path& file, const ConvertOptions& options, const PolygonSurface& surface) {
+  const std::string switches = tetgen_switches(options);
+  IsolatedResult result =
+      run_isolated([&](const IsolatedWriter& write) { tetrahedralize_and_send(surface, switches, write); });
+  TetgenMesh mesh;
+  if (result.ok && !decode_tetgen_mesh(result.bytes, mesh)) result = {false, {}, "its process sent a malformed result"};
+  if (!result.ok)
+    throw InputError(file, "", "TetGen could not mesh the surface: " + result.failure + " (tetgen -" + switches + ")");
+  return mesh;
 }
 
 // The point field: options.fields[0] as an expression, or "distance" (also the default).
@@ -180,26 +233,17 @@ CellMesh mesh_surface(const std::filesystem::path& file, const ConvertOptions& o
   const PolygonSurface surface = surface_to_mesh(file, options, report);
 
   require_extent(surface, file);
-  tetgenio in, out;
-  fill_tetgen_input(surface, in);
-  run_tetgen(file, options, in, out);
+  TetgenMesh meshed = run_tetgen(file, options, surface);
 
   CellMesh mesh;
-  mesh.points.resize(static_cast<std::size_t>(out.numberofpoints));
-  for (std::size_t p = 0; p < mesh.points.size(); ++p)
-    mesh.points[p] = {out.pointlist[3 * p], out.pointlist[3 * p + 1], out.pointlist[3 * p + 2]};
+  mesh.points = std::move(meshed.points);
   mesh.points_were_float64 = true;
-  const auto corners = static_cast<std::size_t>(out.numberofcorners);
-  for (std::size_t t = 0; t < static_cast<std::size_t>(out.numberoftetrahedra); ++t) {
-    const std::array<std::int64_t, 4> tet{out.tetrahedronlist[corners * t], out.tetrahedronlist[corners * t + 1],
-                                          out.tetrahedronlist[corners * t + 2], out.tetrahedronlist[corners * t + 3]};
-    io::append_cell(mesh, kTetra, tet);
-  }
+  for (const auto& tet : meshed.tets) io::append_cell(mesh, kTetra, std::array<std::int64_t, 4>{tet[0], tet[1], tet[2], tet[3]});
   mesh.point_fields.push_back(surface_field(file, options, surface, mesh.points));
   report.reader = "surface-" + surface.format + "+tetgen";
   report.notes.push_back("tetgen -" + tetgen_switches(options) + ": " + std::to_string(surface.points.size()) +
                          " surface points, " + std::to_string(surface.faces.size()) + " faces -> " +
-                         std::to_string(out.numberofpoints) + " points, " + std::to_string(out.numberoftetrahedra) + " tets");
+                         std::to_string(mesh.points.size()) + " points, " + std::to_string(meshed.tets.size()) + " tets");
   io::finish_cells(mesh, file, report);
   return mesh;
 }

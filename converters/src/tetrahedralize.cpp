@@ -10,6 +10,7 @@
 // centroid over the same face triangles instead (ConversionReport::nonconvex_cells).
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <optional>
 #include <span>
 #include <stdexcept>
@@ -46,19 +47,21 @@ int flat_directions(const StructuredBlock& block) {
   return static_cast<int>(std::count_if(block.dims.begin(), block.dims.end(), [](std::int64_t d) { return d < 2; }));
 }
 
-void check_block(const CellMesh& cells, const StructuredBlock& block, std::size_t b) {
+void check_block(std::int64_t point_count, const StructuredBlock& block, std::size_t b) {
   for (std::int64_t d : block.dims)
     if (d < 1) throw std::invalid_argument("tetrahedralize: block " + std::to_string(b) + " has a dimension < 1");
-  if (block.point_offset < 0 || block.point_offset + block_point_count(block) > static_cast<std::int64_t>(cells.points.size()))
+  if (block.point_offset < 0 || block.point_offset + block_point_count(block) > point_count)
     throw std::invalid_argument("tetrahedralize: block " + std::to_string(b) + " points out of range");
   if (!block.iblank.empty() && static_cast<std::int64_t>(block.iblank.size()) != block_point_count(block))
     throw std::invalid_argument("tetrahedralize: block " + std::to_string(b) + " iblank size differs from its points");
 }
 
-void split_block(const StructuredBlock& block, std::int64_t first_cell, TetMesh& out, std::vector<std::int64_t>& source,
-                 ConversionReport& report) {
+// Calls emit(tet, cell) for the tets of the block's hexahedra in k-layers [k_begin, k_end).
+template <class Emit>
+void split_block(const StructuredBlock& block, std::int64_t first_cell, std::int64_t k_begin, std::int64_t k_end,
+                 ConversionReport& report, Emit emit) {
   const auto [ni, nj, nk] = block.dims;
-  for (std::int64_t k = 0; k + 1 < nk; ++k)
+  for (std::int64_t k = k_begin; k < std::min(k_end, nk - 1); ++k)
     for (std::int64_t j = 0; j + 1 < nj; ++j)
       for (std::int64_t i = 0; i + 1 < ni; ++i) {
         std::array<std::int64_t, 8> corner{};
@@ -74,24 +77,29 @@ void split_block(const StructuredBlock& block, std::int64_t first_cell, TetMesh&
         }
         const auto& table = (i + j + k) % 2 == 0 ? kFiveTetsEven : kFiveTetsOdd;
         const std::int64_t cell = first_cell + i + (ni - 1) * (j + (nj - 1) * k);
-        for (const auto& t : table) {
-          out.tets.push_back({corner[static_cast<std::size_t>(t[0])], corner[static_cast<std::size_t>(t[1])],
-                              corner[static_cast<std::size_t>(t[2])], corner[static_cast<std::size_t>(t[3])]});
-          source.push_back(cell);
-        }
+        for (const auto& t : table)
+          emit(Tet{corner[static_cast<std::size_t>(t[0])], corner[static_cast<std::size_t>(t[1])],
+                   corner[static_cast<std::size_t>(t[2])], corner[static_cast<std::size_t>(t[3])]},
+               cell);
       }
 }
 
-void split_blocks(const CellMesh& cells, TetMesh& out, std::vector<std::int64_t>& source, ConversionReport& report) {
-  std::int64_t first_cell = static_cast<std::int64_t>(cells.types.size());
-  for (std::size_t b = 0; b < cells.blocks.size(); ++b) {
-    const StructuredBlock& block = cells.blocks[b];
-    check_block(cells, block, b);
+// Every block, k-layer by k-layer: emit(tet, cell) per tet, layer_done() after each layer (so a
+// streaming caller holds one layer's tets at a time).
+template <class Emit, class LayerDone>
+void split_blocks(const std::vector<StructuredBlock>& blocks, std::int64_t point_count, std::int64_t first_cell,
+                  ConversionReport& report, Emit emit, LayerDone layer_done) {
+  for (std::size_t b = 0; b < blocks.size(); ++b) {
+    const StructuredBlock& block = blocks[b];
+    check_block(point_count, block, b);
     const int flat = flat_directions(block);
     const std::int64_t count = block_cell_count(block);
     if (flat == 0) {
       report.cells_in_by_type["structured_hexahedron"] = report.cells_in_by_type["structured_hexahedron"] + count;
-      split_block(block, first_cell, out, source, report);
+      for (std::int64_t k = 0; k + 1 < block.dims[2]; ++k) {
+        split_block(block, first_cell, k, k + 1, report, emit);
+        layer_done();
+      }
     } else {
       // A flat block holds 2-D (or lower) cells: nothing to fill.
       static constexpr const char* kFlatNames[] = {"", "structured_quad", "structured_line", "structured_vertex"};
@@ -376,45 +384,65 @@ bool resplit_if_nonconvex(const CellShape& cell, std::vector<Tet>& tets, TetMesh
   return false;
 }
 
-void split_unstructured(const CellMesh& cells, TetMesh& out, std::vector<std::int64_t>& source, std::vector<bool>& keeps_sign,
-                        ConversionReport& report) {
+// Splits cell c into `tets` (cleared first); false when the cell is not a 3-D cell metacell fills
+// (counted as skipped). `signed_split` tells a tangled cell whose negative tets must stay.
+bool split_cell(std::uint8_t type, std::span<const std::int64_t> node, std::int64_t c, std::int64_t point_count, TetMesh& out,
+                std::vector<Tet>& tets, bool& signed_split, ConversionReport& report) {
+  for (std::int64_t v : node)
+    if (v < 0 || v >= point_count)
+      throw std::invalid_argument("tetrahedralize: cell " + std::to_string(c) + " uses point " + std::to_string(v) +
+                                  " out of range");
+  const std::optional<CellShape> cell = cell_shape(type, node);
+  if (!cell) {
+    ++report.cells_skipped_by_type[io::cell_type_name(type)];
+    return false;
+  }
+  ++report.cells_in_by_type[io::cell_type_name(type)];
+  tets.clear();
+  signed_split = false;
+  if (cell->faces.empty()) {
+    tets.push_back({cell->corner[0], cell->corner[1], cell->corner[2], cell->corner[3]});
+  } else {
+    cone_from_smallest_vertex(*cell, tets);
+    signed_split = resplit_if_nonconvex(*cell, tets, out, report);
+  }
+  return true;
+}
+
+// The cells of `cells` (types/offsets/connectivity), numbered from first_cell in messages:
+// visit(cell index in `cells`, its tets, signed_split) for each one filled.
+template <class Visit>
+void split_cell_list(const CellMesh& cells, std::int64_t point_count, std::int64_t first_cell, TetMesh& out,
+                     ConversionReport& report, Visit visit) {
   if (cells.types.empty()) return;
   if (cells.offsets.size() != cells.types.size() + 1)
     throw std::invalid_argument("tetrahedralize: offsets must have one entry more than types");
-  const auto point_count = static_cast<std::int64_t>(cells.points.size());
   std::vector<Tet> tets;
   for (std::size_t c = 0; c < cells.types.size(); ++c) {
     const std::int64_t begin = cells.offsets[c], end = cells.offsets[c + 1];
+    const std::int64_t number = first_cell + static_cast<std::int64_t>(c);
     if (begin < 0 || end < begin || end > static_cast<std::int64_t>(cells.connectivity.size()))
-      throw std::invalid_argument("tetrahedralize: cell " + std::to_string(c) + " has offsets out of range");
+      throw std::invalid_argument("tetrahedralize: cell " + std::to_string(number) + " has offsets out of range");
     const std::span<const std::int64_t> node(cells.connectivity.data() + begin, static_cast<std::size_t>(end - begin));
-    for (std::int64_t v : node)
-      if (v < 0 || v >= point_count)
-        throw std::invalid_argument("tetrahedralize: cell " + std::to_string(c) + " uses point " + std::to_string(v) +
-                                    " out of range");
-    const std::string name = io::cell_type_name(cells.types[c]);
-    const std::optional<CellShape> cell = cell_shape(cells.types[c], node);
-    if (!cell) {
-      ++report.cells_skipped_by_type[name];
-      continue;
-    }
-    ++report.cells_in_by_type[name];
-    tets.clear();
     bool signed_split = false;
-    if (cell->faces.empty()) {
-      tets.push_back({cell->corner[0], cell->corner[1], cell->corner[2], cell->corner[3]});
-    } else {
-      cone_from_smallest_vertex(*cell, tets);
-      signed_split = resplit_if_nonconvex(*cell, tets, out, report);
-    }
-    for (const Tet& t : tets) {
-      out.tets.push_back(t);
-      source.push_back(static_cast<std::int64_t>(c));
-      keeps_sign.push_back(signed_split);
-    }
+    if (split_cell(cells.types[c], node, number, point_count, out, tets, signed_split, report)) visit(c, tets, signed_split);
   }
   report.cells_in += static_cast<std::int64_t>(cells.types.size());
 }
+
+void split_unstructured(const CellMesh& cells, TetMesh& out, std::vector<std::int64_t>& source, std::vector<bool>& keeps_sign,
+                        ConversionReport& report) {
+  split_cell_list(cells, static_cast<std::int64_t>(cells.points.size()), 0, out, report,
+                  [&](std::size_t c, const std::vector<Tet>& tets, bool signed_split) {
+                    for (const Tet& t : tets) {
+                      out.tets.push_back(t);
+                      source.push_back(static_cast<std::int64_t>(c));
+                      keeps_sign.push_back(signed_split);
+                    }
+                  });
+}
+
+}  // namespace
 
 void note_nonconvex_cells(ConversionReport& report) {
   if (report.nonconvex_cells > 0)
@@ -427,7 +455,33 @@ void note_nonconvex_cells(ConversionReport& report) {
                            " non-convex cells are not star-shaped about any point; their split keeps negative tets");
 }
 
-}  // namespace
+void reset_split_counters(std::int64_t points, ConversionReport& report) {
+  // Readers may have counted their cells already (conv-b's drop 2-D cells while reading): the
+  // counters describe this CellMesh, so they are set here, not added to.
+  report.cells_in = 0;
+  report.cells_in_by_type.clear();
+  report.points_in = points;
+  report.nonconvex_cells = 0;
+  report.nonstarshaped_cells = 0;
+  report.kernel_steiner_cells = 0;
+}
+
+void split_cell_chunk(const CellMesh& chunk, std::int64_t point_count, std::int64_t first_cell, TetMesh& vertices,
+                      std::vector<std::array<std::int64_t, 4>>& tets, ConversionReport& report) {
+  split_cell_list(chunk, point_count, first_cell, vertices, report,
+                  [&](std::size_t, const std::vector<Tet>& cell_tets, bool) { tets.insert(tets.end(), cell_tets.begin(), cell_tets.end()); });
+}
+
+void split_blocks_in_layers(const std::vector<StructuredBlock>& blocks, std::int64_t point_count, ConversionReport& report,
+                            const std::function<void(std::vector<std::array<std::int64_t, 4>>&)>& layer) {
+  std::vector<Tet> tets;
+  split_blocks(
+      blocks, point_count, 0, report, [&](const Tet& tet, std::int64_t) { tets.push_back(tet); },
+      [&] {
+        layer(tets);
+        tets.clear();
+      });
+}
 
 TetMesh tetrahedralize_cells(const CellMesh& cells, ConversionReport& report, std::vector<std::int64_t>& tet_source_cell) {
   std::vector<bool> keeps_sign;
@@ -436,12 +490,7 @@ TetMesh tetrahedralize_cells(const CellMesh& cells, ConversionReport& report, st
 
 TetMesh tetrahedralize_cells(const CellMesh& cells, ConversionReport& report, std::vector<std::int64_t>& tet_source_cell,
                              std::vector<bool>& tet_keeps_sign) {
-  // Readers may have counted their cells already (conv-b's drop 2-D cells while reading): the
-  // counters describe this CellMesh, so they are set here, not added to.
-  report.cells_in = 0;
-  report.cells_in_by_type.clear();
-  report.points_in = static_cast<std::int64_t>(cells.points.size());
-
+  reset_split_counters(static_cast<std::int64_t>(cells.points.size()), report);
   TetMesh out;
   out.points = cells.points;
   out.fields = cells.point_fields;
@@ -449,13 +498,16 @@ TetMesh tetrahedralize_cells(const CellMesh& cells, ConversionReport& report, st
     if (field.values.size() != out.points.size())
       throw std::invalid_argument("tetrahedralize: point field " + field.name + " has the wrong length");
   tet_source_cell.clear();
-  report.nonconvex_cells = 0;
-  report.nonstarshaped_cells = 0;
-  report.kernel_steiner_cells = 0;
   tet_keeps_sign.clear();
   split_unstructured(cells, out, tet_source_cell, tet_keeps_sign, report);
   note_nonconvex_cells(report);
-  split_blocks(cells, out, tet_source_cell, report);
+  split_blocks(
+      cells.blocks, static_cast<std::int64_t>(cells.points.size()), static_cast<std::int64_t>(cells.types.size()), report,
+      [&](const Tet& tet, std::int64_t cell) {
+        out.tets.push_back(tet);
+        tet_source_cell.push_back(cell);
+      },
+      [] {});
   tet_keeps_sign.resize(out.tets.size(), false);
   report.tets_out = static_cast<std::int64_t>(out.tets.size());
   return out;

@@ -12,10 +12,11 @@
 #include <charconv>
 #include <cmath>
 #include <cstring>
-#include <fstream>
+#include <memory>
 #include <optional>
-#include <sstream>
+#include <span>
 
+#include "mapped_file.hpp"
 #include "reader_support.hpp"
 #include "readers.hpp"
 
@@ -49,10 +50,36 @@ struct DataType {
   Kind kind;
 };
 
-// The whole file with a read position; text reads know their line, binary reads their offset.
+// A place in the file an earlier pass marked, to read a section again from there.
+struct StreamMark {
+  std::size_t offset = 0;
+  std::size_t line = 1;
+};
+
+// The whole file (mapped, not copied) with a read position; text reads know their line, binary
+// reads their offset. Pages already passed leave the resident set, so one pass over a big file
+// keeps memory flat.
 class LegacyStream {
  public:
-  LegacyStream(std::filesystem::path file, std::string bytes) : file_(std::move(file)), bytes_(std::move(bytes)) {}
+  explicit LegacyStream(std::filesystem::path file)
+      : file_(std::move(file)), map_(std::make_unique<MappedFile>(file_)), bytes_(map_->bytes()) {}
+  // The file again, at a place mark() returned in an earlier pass.
+  LegacyStream(std::filesystem::path file, bool binary, const StreamMark& at) : LegacyStream(std::move(file)) {
+    pos_ = token_start_ = counted_pos_ = at.offset;
+    counted_line_ = at.line;
+    binary_ = binary;
+  }
+
+  StreamMark mark() {
+    const std::size_t counted_from = counted_pos_;
+    const std::size_t line_here = line();
+    // Counting the lines touched pages already given back: give them back again.
+    map_->release_before(counted_from);
+    map_->release_before(pos_);
+    return {pos_, line_here};
+  }
+  // Nothing before `offset` is read again in this pass (binary arrays decoded in place say so).
+  void release_before(std::size_t offset) { map_->release_before(offset); }
 
   const std::filesystem::path& file() const { return file_; }
   bool binary() const { return binary_; }
@@ -64,12 +91,13 @@ class LegacyStream {
 
   std::optional<std::string_view> try_token() {
     binary_in_data_ = false;
+    map_->release_before(token_start_);
     while (pos_ < bytes_.size() && std::isspace(static_cast<unsigned char>(bytes_[pos_]))) ++pos_;
     if (pos_ >= bytes_.size()) return std::nullopt;
     const std::size_t start = pos_;
     while (pos_ < bytes_.size() && !std::isspace(static_cast<unsigned char>(bytes_[pos_]))) ++pos_;
     token_start_ = start;
-    return std::string_view(bytes_).substr(start, pos_ - start);
+    return bytes_.substr(start, pos_ - start);
   }
   std::string_view token(const std::string& what) {
     const auto t = try_token();
@@ -101,7 +129,7 @@ class LegacyStream {
   std::string rest_of_line() {
     const std::size_t start = pos_;
     while (pos_ < bytes_.size() && bytes_[pos_] != '\n') ++pos_;
-    std::string text = bytes_.substr(start, pos_ - start);
+    std::string text(bytes_.substr(start, pos_ - start));
     if (pos_ < bytes_.size()) ++pos_;
     if (!text.empty() && text.back() == '\r') text.pop_back();
     return text;
@@ -121,6 +149,7 @@ class LegacyStream {
   }
   const char* raw(std::size_t bytes, const std::string& what) {
     binary_in_data_ = true;
+    map_->release_before(pos_);
     if (bytes > remaining())
       fail("file ends inside " + what + ": needs " + std::to_string(bytes) + " bytes, " + std::to_string(remaining()) + " left");
     const char* data = bytes_.data() + pos_;
@@ -148,7 +177,8 @@ class LegacyStream {
   }
 
   std::filesystem::path file_;
-  std::string bytes_;
+  std::unique_ptr<MappedFile> map_;
+  std::string_view bytes_;
   std::size_t pos_ = 0;
   std::size_t token_start_ = 0;
   std::size_t counted_pos_ = 0, counted_line_ = 1;
@@ -190,32 +220,56 @@ double decode_big_endian(const char* p, const DataType& type) {
   return 0;
 }
 
-// count values of the given type, rejecting NaN and infinity (`what` names them in messages).
-std::vector<double> read_values(LegacyStream& in, std::int64_t count, const DataType& type, const std::string& what) {
-  std::vector<double> values;
-  if (in.binary()) {
-    in.start_binary_data();
-    const std::size_t bytes = type.kind == Kind::kBit ? static_cast<std::size_t>((count + 7) / 8) : static_cast<std::size_t>(count) * type.size;
-    in.check_count(count, type.kind == Kind::kBit ? 0.125 : static_cast<double>(type.size), what);
-    const std::size_t start = in.offset();
-    const char* data = in.raw(bytes, what);
-    values.resize(static_cast<std::size_t>(count));
-    for (std::size_t i = 0; i < values.size(); ++i) {
-      values[i] = type.kind == Kind::kBit ? static_cast<double>((static_cast<unsigned char>(data[i / 8]) >> (7 - i % 8)) & 1)
-                                          : decode_big_endian(data + i * type.size, type);
-      if (!std::isfinite(values[i]))
-        throw InputError(in.file(), "byte offset " + std::to_string(start + i * type.size),
-                         what + " value " + std::to_string(i) + " is NaN or infinite");
+// One array's `count` values of the given type, one at a time, rejecting NaN and infinity (`what`
+// names them in messages): binary values are decoded where the file holds them, ASCII ones token by
+// token, so an array of any size streams.
+class ValueCursor {
+ public:
+  ValueCursor(LegacyStream& in, std::int64_t count, const DataType& type, std::string what)
+      : in_(in), type_(type), count_(count), what_(std::move(what)), in_what_("in " + what_) {
+    if (in.binary()) {
+      in.start_binary_data();
+      const std::size_t bytes = type.kind == Kind::kBit ? static_cast<std::size_t>((count + 7) / 8) : static_cast<std::size_t>(count) * type.size;
+      in.check_count(count, type.kind == Kind::kBit ? 0.125 : static_cast<double>(type.size), what_);
+      start_ = in.offset();
+      data_ = in.raw(bytes, what_);
+      return;
     }
-    return values;
+    in.check_count(count, 2, what_);  // at least one digit and one separator each
   }
-  in.check_count(count, 2, what);  // at least one digit and one separator each
+
+  std::int64_t remaining() const { return count_ - next_; }
+  double next() {
+    const auto i = static_cast<std::size_t>(next_++);
+    if (data_ == nullptr) {
+      const double v = in_.real(in_what_);
+      if (!std::isfinite(v)) throw InputError(in_.file(), in_.token_place(), what_ + " value " + std::to_string(i) + " is NaN or infinite");
+      return v;
+    }
+    if (i % kReleaseEvery == 0) in_.release_before(start_ + i * type_.size);
+    const double v = type_.kind == Kind::kBit ? static_cast<double>((static_cast<unsigned char>(data_[i / 8]) >> (7 - i % 8)) & 1)
+                                              : decode_big_endian(data_ + i * type_.size, type_);
+    if (!std::isfinite(v))
+      throw InputError(in_.file(), "byte offset " + std::to_string(start_ + i * type_.size), what_ + " value " + std::to_string(i) + " is NaN or infinite");
+    return v;
+  }
+
+ private:
+  static constexpr std::size_t kReleaseEvery = 1 << 16;
+  LegacyStream& in_;
+  DataType type_;
+  std::int64_t count_;
+  std::int64_t next_ = 0;
+  std::string what_, in_what_;
+  const char* data_ = nullptr;  // binary: the array in the file
+  std::size_t start_ = 0;
+};
+
+std::vector<double> read_values(LegacyStream& in, std::int64_t count, const DataType& type, const std::string& what) {
+  ValueCursor cursor(in, count, type, what);
+  std::vector<double> values;
   values.reserve(static_cast<std::size_t>(count));
-  for (std::int64_t i = 0; i < count; ++i) {
-    const double v = in.real("in " + what);
-    if (!std::isfinite(v)) throw InputError(in.file(), in.token_place(), what + " value " + std::to_string(i) + " is NaN or infinite");
-    values.push_back(v);
-  }
+  while (cursor.remaining() > 0) values.push_back(cursor.next());
   return values;
 }
 
@@ -231,9 +285,25 @@ struct Attributes {
   bool point = true;
 };
 
+// Where an unstructured grid's cells are, for reading them again chunk by chunk.
+struct CellSection {
+  bool arrays = false;       // version 5: OFFSETS and CONNECTIVITY arrays
+  std::int64_t first = 0;    // the CELLS counts: cells and list size, or offsets and connectivity
+  std::int64_t second = 0;
+  StreamMark list;           // the list, or the OFFSETS values
+  StreamMark connectivity;   // version 5
+  DataType offsets_type{8, Kind::kSigned}, connectivity_type{8, Kind::kSigned};
+  StreamMark types;          // the CELL_TYPES values
+  std::int64_t type_count = 0;
+  int cells_sections = 0, types_sections = 0;  // a file may repeat them; only one of each streams
+};
+
 struct Dataset {
   std::string type;  // unstructured_grid, structured_grid, rectilinear_grid, structured_points
   int version = 0;
+  bool streaming = false;      // cells are checked and marked, not kept (stream_vtk_legacy)
+  CellSection section;         // streaming: where the cells are
+  std::int64_t cell_count = 0;  // cells the CELLS section holds
   CellMesh mesh;
   std::array<std::int64_t, 3> dims{0, 0, 0};
   std::array<std::vector<double>, 3> axes;  // rectilinear coordinates
@@ -254,57 +324,105 @@ void read_points(LegacyStream& in, Dataset& d) {
   d.have_points = true;
 }
 
-// Version <= 4: CELLS n size, then per cell "k id_1 .. id_k" (int32 big-endian in binary).
+// Version <= 4: CELLS n size, then per cell "k id_1 .. id_k" (int32 big-endian in binary), read
+// cell by cell.
+class CellListReader {
+ public:
+  CellListReader(LegacyStream& in, std::int64_t cells, std::int64_t size)
+      : in_(in), values_(checked(in, cells, size), size, DataType{4, Kind::kSigned}, "CELLS") {}
+
+  void next(std::int64_t c, std::vector<std::int64_t>& nodes) {
+    if (values_.remaining() == 0) in_.fail("CELLS list ends before cell " + std::to_string(c));
+    const std::int64_t k = as_index(in_, values_.next(), "cell size");
+    if (k < 0 || k > values_.remaining())
+      in_.fail("cell " + std::to_string(c) + " claims " + std::to_string(k) + " points, past the end of the CELLS list");
+    nodes.resize(static_cast<std::size_t>(k));
+    for (std::int64_t& node : nodes) node = as_index(in_, values_.next(), "point index");
+  }
+  void finish() {
+    if (values_.remaining() != 0) in_.fail("CELLS list has " + std::to_string(values_.remaining()) + " values left after the last cell");
+  }
+
+ private:
+  static LegacyStream& checked(LegacyStream& in, std::int64_t cells, std::int64_t size) {
+    in.check_count(size, in.binary() ? 4 : 2, "CELLS list");
+    if (cells > size) in.fail("CELLS count " + std::to_string(cells) + " exceeds its list size " + std::to_string(size));
+    return in;
+  }
+  LegacyStream& in_;
+  ValueCursor values_;
+};
+
 void read_cell_lists(LegacyStream& in, Dataset& d, std::int64_t cells, std::int64_t size) {
-  in.check_count(size, in.binary() ? 4 : 2, "CELLS list");
-  if (cells > size) in.fail("CELLS count " + std::to_string(cells) + " exceeds its list size " + std::to_string(size));
-  std::vector<double> list = read_values(in, size, DataType{4, Kind::kSigned}, "CELLS");
-  d.mesh.offsets.assign(1, 0);
-  std::size_t at = 0;
+  d.section.list = in.mark();
+  CellListReader list(in, cells, size);
+  if (!d.streaming) d.mesh.offsets.assign(1, 0);
+  std::vector<std::int64_t> nodes;
   for (std::int64_t c = 0; c < cells; ++c) {
-    if (at >= list.size()) in.fail("CELLS list ends before cell " + std::to_string(c));
-    const std::int64_t k = as_index(in, list[at++], "cell size");
-    if (k < 0 || at + static_cast<std::size_t>(k) > list.size())
-      in.fail("cell " + std::to_string(c) + " claims " + std::to_string(k) + " points, past the end of the CELLS list");
-    for (std::int64_t j = 0; j < k; ++j) d.mesh.connectivity.push_back(as_index(in, list[at++], "point index"));
+    list.next(c, nodes);
+    if (d.streaming) continue;
+    d.mesh.connectivity.insert(d.mesh.connectivity.end(), nodes.begin(), nodes.end());
     d.mesh.offsets.push_back(static_cast<std::int64_t>(d.mesh.connectivity.size()));
   }
-  if (at != list.size()) in.fail("CELLS list has " + std::to_string(list.size() - at) + " values left after the last cell");
+  list.finish();
+  d.cell_count = cells;
 }
 
 // Version 5: CELLS n_offsets n_connectivity, OFFSETS type, CONNECTIVITY type.
 void read_cell_arrays(LegacyStream& in, Dataset& d, std::int64_t offsets, std::int64_t connectivity) {
+  bool starts_at_zero = offsets > 0;
+  std::int64_t bad_entry = -1, previous = 0;
   for (const char* part : {"offsets", "connectivity"}) {
     const std::string keyword = lower(in.token(std::string(part) + " keyword"));
     if (keyword != part) in.fail("expected " + lower(part) + " in CELLS, got '" + keyword + "'");
     const DataType type = parse_type(in, in.token("data type"));
-    const std::int64_t count = keyword == "offsets" ? offsets : connectivity;
-    const std::vector<double> values = read_values(in, count, type, keyword);
-    auto& target = keyword == "offsets" ? d.mesh.offsets : d.mesh.connectivity;
+    const bool is_offsets = keyword == "offsets";
+    (is_offsets ? d.section.list : d.section.connectivity) = in.mark();
+    (is_offsets ? d.section.offsets_type : d.section.connectivity_type) = type;
+    ValueCursor values(in, is_offsets ? offsets : connectivity, type, keyword);
+    auto& target = is_offsets ? d.mesh.offsets : d.mesh.connectivity;
     target.clear();
-    for (double v : values) target.push_back(as_index(in, v, keyword + " value"));
+    for (std::int64_t i = 0; values.remaining() > 0; ++i) {
+      const std::int64_t v = as_index(in, values.next(), keyword + " value");
+      if (!d.streaming) target.push_back(v);
+      if (!is_offsets) continue;
+      if (i == 0) starts_at_zero = v == 0;
+      else if (bad_entry < 0 && (v < previous || v > connectivity)) bad_entry = i;
+      previous = v;
+    }
   }
-  if (d.mesh.offsets.empty() || d.mesh.offsets.front() != 0) in.fail("OFFSETS must start with 0");
-  for (std::size_t c = 1; c < d.mesh.offsets.size(); ++c)
-    if (d.mesh.offsets[c] < d.mesh.offsets[c - 1] || d.mesh.offsets[c] > static_cast<std::int64_t>(d.mesh.connectivity.size()))
-      in.fail("OFFSETS entry " + std::to_string(c) + " out of order or past CONNECTIVITY");
+  if (!starts_at_zero) in.fail("OFFSETS must start with 0");
+  if (bad_entry >= 0) in.fail("OFFSETS entry " + std::to_string(bad_entry) + " out of order or past CONNECTIVITY");
+  d.cell_count = offsets - 1;
 }
 
 void read_cells_section(LegacyStream& in, Dataset& d) {
   const std::int64_t first = in.integer("cell count");
   const std::int64_t second = in.integer("cell list size");
-  if (in.peek() == "offsets") read_cell_arrays(in, d, first, second);
+  d.section.first = first;
+  d.section.second = second;
+  d.section.arrays = in.peek() == "offsets";
+  ++d.section.cells_sections;
+  if (d.section.arrays) read_cell_arrays(in, d, first, second);
   else read_cell_lists(in, d, first, second);
   d.have_cells = true;
 }
 
+std::uint8_t checked_cell_type(LegacyStream& in, double value) {
+  const std::int64_t type = as_index(in, value, "cell type");
+  if (type < 0 || type > 255) in.fail("cell type " + std::to_string(type) + " out of range");
+  return static_cast<std::uint8_t>(type);
+}
+
 void read_cell_types(LegacyStream& in, Dataset& d) {
   const std::int64_t n = in.integer("cell type count");
-  const std::vector<double> types = read_values(in, n, DataType{4, Kind::kSigned}, "CELL_TYPES");
-  for (double t : types) {
-    const std::int64_t type = as_index(in, t, "cell type");
-    if (type < 0 || type > 255) in.fail("cell type " + std::to_string(type) + " out of range");
-    d.mesh.types.push_back(static_cast<std::uint8_t>(type));
+  d.section.types = in.mark();
+  d.section.type_count = n;
+  ++d.section.types_sections;
+  ValueCursor types(in, n, DataType{4, Kind::kSigned}, "CELL_TYPES");
+  while (types.remaining() > 0) {
+    const std::uint8_t type = checked_cell_type(in, types.next());
+    if (!d.streaming) d.mesh.types.push_back(type);
   }
   d.have_types = true;
 }
@@ -498,31 +616,38 @@ void finish_structured(LegacyStream& in, Dataset& d) {
   d.mesh.blocks.push_back(block);
 }
 
+// The checks of one cell that need its type and its points together.
+void check_unstructured_cell(const std::filesystem::path& file, std::int64_t c, std::uint8_t type,
+                             std::span<const std::int64_t> nodes, std::int64_t points) {
+  const int expected = io::cell_node_count(type);
+  if (expected > 0 && static_cast<std::int64_t>(nodes.size()) != expected)
+    throw InputError(file, "CELLS, cell " + std::to_string(c),
+                     io::cell_type_name(type) + " with " + std::to_string(nodes.size()) + " points, expected " + std::to_string(expected));
+  for (const std::int64_t v : nodes)
+    if (v < 0 || v >= points)
+      throw InputError(file, "CELLS, cell " + std::to_string(c),
+                       "point index " + std::to_string(v) + " out of range [0, " + std::to_string(points) + ")");
+}
+
 void finish_unstructured(LegacyStream& in, Dataset& d) {
   if (!d.have_points) in.fail("end of file: UNSTRUCTURED_GRID without POINTS");
-  if (!d.have_cells) d.mesh.offsets.assign(1, 0);
-  const std::size_t cells = d.mesh.offsets.size() - 1;
+  if (!d.have_cells) d.cell_count = 0;
+  const auto cells = static_cast<std::size_t>(d.cell_count);
+  const std::size_t types = d.streaming ? static_cast<std::size_t>(d.section.type_count) : d.mesh.types.size();
   if (d.have_cells && !d.have_types) in.fail("end of file without CELL_TYPES (CELLS has " + std::to_string(cells) + " cells)");
-  if (d.mesh.types.size() != cells)
-    in.fail("CELL_TYPES has " + std::to_string(d.mesh.types.size()) + " types for " + std::to_string(cells) + " cells");
+  if (types != cells) in.fail("CELL_TYPES has " + std::to_string(types) + " types for " + std::to_string(cells) + " cells");
+  if (d.streaming) return;  // the cells are checked as they are read again
+  if (!d.have_cells) d.mesh.offsets.assign(1, 0);
   const auto points = static_cast<std::int64_t>(d.mesh.points.size());
   for (std::size_t c = 0; c < cells; ++c) {
-    const std::int64_t size = d.mesh.offsets[c + 1] - d.mesh.offsets[c];
-    const int expected = io::cell_node_count(d.mesh.types[c]);
-    if (expected > 0 && size != expected)
-      throw InputError(in.file(), "CELLS, cell " + std::to_string(c),
-                       io::cell_type_name(d.mesh.types[c]) + " with " + std::to_string(size) + " points, expected " + std::to_string(expected));
-    for (std::int64_t k = d.mesh.offsets[c]; k < d.mesh.offsets[c + 1]; ++k) {
-      const std::int64_t v = d.mesh.connectivity[static_cast<std::size_t>(k)];
-      if (v < 0 || v >= points)
-        throw InputError(in.file(), "CELLS, cell " + std::to_string(c),
-                         "point index " + std::to_string(v) + " out of range [0, " + std::to_string(points) + ")");
-    }
+    const auto begin = static_cast<std::size_t>(d.mesh.offsets[c]), end = static_cast<std::size_t>(d.mesh.offsets[c + 1]);
+    check_unstructured_cell(in.file(), static_cast<std::int64_t>(c), d.mesh.types[c],
+                            std::span(d.mesh.connectivity).subspan(begin, end - begin), points);
   }
 }
 
 void check_attribute_sizes(LegacyStream& in, const Dataset& d) {
-  const std::size_t cells = d.mesh.blocks.empty() ? d.mesh.types.size() : static_cast<std::size_t>(structured_cell_count(d.dims));
+  const std::size_t cells = d.mesh.blocks.empty() ? static_cast<std::size_t>(d.cell_count) : static_cast<std::size_t>(structured_cell_count(d.dims));
   for (const PointField& f : d.mesh.point_fields)
     if (f.values.size() != d.mesh.points.size())
       throw InputError(in.file(), "POINT_DATA", "array " + f.name + " has " + std::to_string(f.values.size()) + " values for " +
@@ -571,15 +696,8 @@ void read_body(LegacyStream& in, Dataset& d) {
   }
 }
 
-}  // namespace
-
-CellMesh read_vtk_legacy(const std::filesystem::path& file, const ConvertOptions&, ConversionReport& report) {
-  std::ifstream stream(file, std::ios::binary);
-  if (!stream) throw InputError(file, "", "cannot open the file");
-  std::ostringstream buffer;
-  buffer << stream.rdbuf();
-  LegacyStream in(file, std::move(buffer).str());
-  Dataset d;
+// Reads the file; with d.streaming the cells are checked and marked, not kept.
+void read_dataset(LegacyStream& in, Dataset& d, ConversionReport& report) {
   d.report = &report;
   report.reader = "vtk-legacy";
   read_header(in, d);
@@ -588,7 +706,77 @@ CellMesh read_vtk_legacy(const std::filesystem::path& file, const ConvertOptions
   else finish_structured(in, d);
   check_attribute_sizes(in, d);
   report.notes.push_back("VTK legacy " + std::to_string(d.version) + ", " + (in.binary() ? "BINARY" : "ASCII") + ", " + d.type);
+}
+
+// The cells of an unstructured grid read again from the places the first pass marked: the cell
+// list (or OFFSETS and CONNECTIVITY) and CELL_TYPES at once, each through its own view of the file.
+void replay_cells(const std::filesystem::path& file, bool binary, const CellSection& section, std::int64_t cells,
+                  std::int64_t points, const CellChunkSink& sink) {
+  LegacyStream list_in(file, binary, section.list), types_in(file, binary, section.types);
+  std::optional<LegacyStream> connectivity_in;
+  std::optional<CellListReader> list;
+  std::optional<ValueCursor> offsets, connectivity;
+  if (section.arrays) {
+    connectivity_in.emplace(file, binary, section.connectivity);
+    offsets.emplace(list_in, section.first, section.offsets_type, "offsets");
+    connectivity.emplace(*connectivity_in, section.second, section.connectivity_type, "connectivity");
+    offsets->next();  // 0, checked by the first pass
+  } else {
+    list.emplace(list_in, section.first, section.second);
+  }
+  ValueCursor types(types_in, section.type_count, DataType{4, Kind::kSigned}, "CELL_TYPES");
+  CellMesh chunk;
+  std::vector<std::int64_t> nodes;
+  std::int64_t first = 0, end = 0;
+  for (std::int64_t c = 0; c < cells; ++c) {
+    if (section.arrays) {
+      const std::int64_t begin = end;
+      end = as_index(list_in, offsets->next(), "offsets value");
+      nodes.resize(static_cast<std::size_t>(end - begin));
+      for (std::int64_t& node : nodes) node = as_index(*connectivity_in, connectivity->next(), "connectivity value");
+    } else {
+      list->next(c, nodes);
+    }
+    const std::uint8_t type = checked_cell_type(types_in, types.next());
+    check_unstructured_cell(file, c, type, nodes, points);
+    io::append_cell(chunk, type, nodes);
+    if (static_cast<std::int64_t>(chunk.types.size()) == kCellChunk || c + 1 == cells) {
+      sink(chunk, first);
+      first = c + 1;
+      chunk = CellMesh{};
+    }
+  }
+}
+
+}  // namespace
+
+CellMesh read_vtk_legacy(const std::filesystem::path& file, const ConvertOptions&, ConversionReport& report) {
+  LegacyStream in(file);
+  Dataset d;
+  read_dataset(in, d, report);
   return std::move(d.mesh);
+}
+
+std::optional<StreamedCells> stream_vtk_legacy(const std::filesystem::path& file, const ConvertOptions&, ConversionReport& report) {
+  LegacyStream in(file);
+  Dataset d;
+  d.streaming = true;
+  read_dataset(in, d, report);
+  if (d.section.cells_sections > 1 || d.section.types_sections > 1) return std::nullopt;  // convert() joins them
+  StreamedCells streamed;
+  if (d.type != "unstructured_grid") {
+    streamed.note = "streamed: the structured block was split k-layer by k-layer, never held as cells";
+  } else {
+    streamed.cells = d.have_cells ? d.cell_count : 0;
+    streamed.note = "streamed: the cells were read from the file in chunks, never whole";
+    if (streamed.cells > 0)
+      streamed.chunks = [file, binary = in.binary(), section = d.section, cells = streamed.cells,
+                         points = static_cast<std::int64_t>(d.mesh.points.size())](const CellChunkSink& sink, ConversionReport&) {
+        replay_cells(file, binary, section, cells, points, sink);
+      };
+  }
+  streamed.vertices = std::move(d.mesh);
+  return streamed;
 }
 
 }  // namespace metacell::detail

@@ -1,7 +1,10 @@
 #include "hdf5_util.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cstring>
+#include <string_view>
+#include <fstream>
 
 namespace metacell::format::h5 {
 
@@ -22,13 +25,35 @@ void Id::reset() {
 
 void quiet_errors() { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); }
 
+namespace {
+
+// HDF5's POSIX driver records the failed system call's strerror text ("No space left on device")
+// in its error stack as "..., error message = '<text>', ...": that is what a user can act on.
+herr_t find_system_error(unsigned, const H5E_error2_t* error, void* found) {
+  static constexpr std::string_view kKey = "error message = '";
+  const std::string_view desc = error->desc ? error->desc : "";
+  const auto start = desc.find(kKey);
+  if (start == std::string_view::npos) return 0;
+  const auto end = desc.find('\'', start + kKey.size());
+  *static_cast<std::string*>(found) = std::string(desc.substr(start + kKey.size(), end - start - kKey.size()));
+  return 1;  // stop walking
+}
+
+}  // namespace
+
+std::string system_error_suffix() {
+  std::string found;
+  H5Ewalk2(H5E_DEFAULT, H5E_WALK_DOWNWARD, find_system_error, &found);
+  return found.empty() ? "" : ": " + found;
+}
+
 Id check(hid_t id, const std::string& context) {
-  if (id < 0) throw FormatError(context);
+  if (id < 0) throw FormatError(context + system_error_suffix());
   return Id(id);
 }
 
 void check(herr_t status, const std::string& context) {
-  if (status < 0) throw FormatError(context);
+  if (status < 0) throw FormatError(context + system_error_suffix());
 }
 
 bool exists(hid_t loc, const std::string& path) {
@@ -87,12 +112,17 @@ void write_attr_str(hid_t obj, const char* name, const std::string& value) {
   write_attr_strs(obj, name, {value});
 }
 
+// Fixed-length strings (null-padded to the longest value): variable-length ones live in HDF5's global
+// heap, the one metadata structure without a checksum (spec §2), which HDF5 1.10.8 parses unchecked.
 void write_attr_strs(hid_t obj, const char* name, const std::vector<std::string>& values) {
+  std::size_t longest = 1;
+  for (const auto& v : values) longest = std::max(longest, v.size());
   Id type(H5Tcopy(H5T_C_S1));
-  H5Tset_size(type, H5T_VARIABLE);
+  H5Tset_size(type, longest);
+  H5Tset_strpad(type, H5T_STR_NULLPAD);
   H5Tset_cset(type, H5T_CSET_UTF8);
-  std::vector<const char*> ptrs;
-  for (const auto& v : values) ptrs.push_back(v.c_str());
+  std::string padded(longest * values.size(), '\0');
+  for (std::size_t i = 0; i < values.size(); ++i) values[i].copy(padded.data() + i * longest, values[i].size());
   if (values.empty()) {  // an empty list: a null dataspace, nothing to write
     if (H5Aexists(obj, name) > 0) H5Adelete(obj, name);
     Id space(H5Screate(H5S_NULL));
@@ -100,7 +130,7 @@ void write_attr_strs(hid_t obj, const char* name, const std::vector<std::string>
     return;
   }
   Id space = values.size() == 1 ? Id(H5Screate(H5S_SCALAR)) : attr_space(values.size());
-  write_attr(obj, name, type, type, space, ptrs.data());
+  write_attr(obj, name, type, type, space, padded.data());
 }
 
 void write_attr_fixed_str(hid_t obj, const char* name, const std::string& value, std::size_t size) {
@@ -131,22 +161,19 @@ std::vector<std::string> read_attr_strs(hid_t obj, const char* name, const std::
   if (n < 0 || n > (1 << 20)) throw FormatError(context + ": attribute " + name + " has a bad size");
   std::vector<std::string> out;
   if (n == 0) return out;
-  if (H5Tis_variable_str(type) > 0) {
-    Id mem(H5Tcopy(H5T_C_S1));
-    H5Tset_size(mem, H5T_VARIABLE);
-    H5Tset_cset(mem, H5Tget_cset(type));
-    std::vector<char*> ptrs(static_cast<std::size_t>(n), nullptr);
-    check(H5Aread(attr, mem, ptrs.data()), context + ": cannot read attribute " + name);
-    for (char* p : ptrs) out.emplace_back(p ? p : "");
-    H5Dvlen_reclaim(mem, space, H5P_DEFAULT, ptrs.data());
-  } else {
-    const std::size_t size = H5Tget_size(type);
-    std::vector<char> buf(size * static_cast<std::size_t>(n) + 1, '\0');
-    check(H5Aread(attr, type, buf.data()), context + ": cannot read attribute " + name);
-    for (hssize_t i = 0; i < n; ++i) {
-      const char* p = buf.data() + static_cast<std::size_t>(i) * size;
-      out.emplace_back(p, strnlen(p, size));
-    }
+  // Reading one would parse the global heap, which has no checksum; the writer never makes them.
+  if (H5Tis_variable_str(type) != 0)
+    throw FormatError(context + ": attribute " + name +
+                      " is a variable-length string (kept in HDF5's global heap, which has no checksum): not written by "
+                      "a metacell 1.1 writer");
+  const std::size_t size = H5Tget_size(type);
+  if (size == 0 || size * static_cast<std::size_t>(n) > (std::size_t{1} << 24))
+    throw FormatError(context + ": attribute " + name + " has a bad size");
+  std::vector<char> buf(size * static_cast<std::size_t>(n) + 1, '\0');
+  check(H5Aread(attr, type, buf.data()), context + ": cannot read attribute " + name);
+  for (hssize_t i = 0; i < n; ++i) {
+    const char* p = buf.data() + static_cast<std::size_t>(i) * size;
+    out.emplace_back(p, strnlen(p, size));
   }
   return out;
 }
@@ -224,6 +251,22 @@ void read_rows(hid_t dataset, hid_t mem_type, hsize_t first, hsize_t count, void
     check(H5Sselect_hyperslab(file_space, H5S_SELECT_SET, start, nullptr, cnt, nullptr), context);
   }
   check(H5Dread(dataset, mem_type, mem_space, file_space, dxpl, out), context + ": cannot read (corrupt or truncated data?)");
+}
+
+std::string unchecksummed_metadata_problem(const std::filesystem::path& path) {
+  static constexpr std::array<unsigned char, 8> kSignature{0x89, 'H', 'D', 'F', '\r', '\n', 0x1a, '\n'};
+  constexpr std::size_t kVersionByte = 8;
+  constexpr int kFirstChecksummedVersion = 2;
+  std::array<char, kVersionByte + 1> head{};
+  std::ifstream in(path, std::ios::binary);
+  if (!in.read(head.data(), head.size())) return "too short for an HDF5 superblock";
+  if (std::memcmp(head.data(), kSignature.data(), kSignature.size()) != 0)
+    return "no HDF5 superblock at byte 0 (a user block?): not a metacell container";
+  const int version = static_cast<unsigned char>(head[kVersionByte]);
+  if (version < kFirstChecksummedVersion)
+    return "superblock version " + std::to_string(version) +
+           ": not a metacell container written with metadata checksums (re-ingest it)";
+  return "";
 }
 
 std::string join(const std::string& a, const std::string& b) { return a + "/" + b; }

@@ -119,6 +119,8 @@ struct ContainerReader::Impl {
     where = path.string();
     if (!std::filesystem::exists(path)) throw FormatError(where + ": no such file");
     if (H5Fis_hdf5(path.c_str()) <= 0) throw FormatError(where + ": not an HDF5 file");
+    if (const std::string problem = h5::unchecksummed_metadata_problem(path); !problem.empty())
+      throw FormatError(where + ": " + problem);
     Id fapl(H5Pcreate(H5P_FILE_ACCESS));
     dxpl = Id(H5Pcreate(H5P_DATASET_XFER));
     if (options.io != IoMode::serial) {

@@ -66,6 +66,7 @@ std::string verify_file(const std::filesystem::path& path) {
   register_zstd_filter();
   if (!std::filesystem::exists(path)) return "I1 no such file";
   if (H5Fis_hdf5(path.c_str()) <= 0) return "I1 not an HDF5 file";
+  if (const std::string problem = h5::unchecksummed_metadata_problem(path); !problem.empty()) return "I1 " + problem;
   Id file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT));
   if (!file.valid()) return "I1 cannot be opened as HDF5 (truncated or damaged)";
   try {

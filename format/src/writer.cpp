@@ -201,6 +201,13 @@ const char* compression_name(Compression c) {
 // Rounds to the stored precision, so table ranges and bounds describe exactly what is on disk.
 double stored(double v, Precision p) { return p == Precision::float32 ? static_cast<double>(static_cast<float>(v)) : v; }
 
+// A failure deep inside a dataset write knows the dataset, not the file: the message names it.
+[[noreturn]] void rethrow_naming(const std::filesystem::path& file, const FormatError& error) {
+  const std::string what = error.what();
+  if (what.rfind(file.string(), 0) == 0) throw error;
+  throw FormatError(file.string() + ": " + what);
+}
+
 }  // namespace
 
 struct ContainerWriter::Impl {
@@ -231,7 +238,12 @@ struct ContainerWriter::Impl {
     h5::quiet_errors();
     register_zstd_filter();
     Id fcpl(H5Pcreate(H5P_FILE_CREATE));
+    // The root group's version-2 object header would otherwise store its creation times.
+    H5Pset_obj_track_times(fcpl, false);
     Id fapl(H5Pcreate(H5P_FILE_ACCESS));
+    // The 1.10 file format exactly: superblock 3, object headers 2 and the new chunk indexes, all
+    // with metadata checksums, so damaged metadata is refused before HDF5 parses it (spec §2).
+    check(H5Pset_libver_bounds(fapl, H5F_LIBVER_V110, H5F_LIBVER_V110), path.string() + ": cannot select the HDF5 1.10 file format");
     file = check(H5Fcreate(temp.c_str(), H5F_ACC_EXCL, fcpl, fapl), path.string() + ": cannot create " + temp.string());
     make_group(file, layout::kVtk);
     make_group(file, layout::kPointData);
@@ -315,7 +327,7 @@ ContainerWriter::~ContainerWriter() {
 
 const std::vector<MetaCellRecord>& ContainerWriter::table() const { return impl_->table; }
 
-std::int64_t ContainerWriter::append(const MetaCell& m) {
+std::int64_t ContainerWriter::append(const MetaCell& m) try {
   Impl& w = *impl_;
   w.validate(m);
   const auto id = static_cast<std::int64_t>(w.table.size());
@@ -385,6 +397,8 @@ std::int64_t ContainerWriter::append(const MetaCell& m) {
   w.cells += rec.cell_count;
   w.table.push_back(std::move(rec));
   return id;
+} catch (const FormatError& e) {
+  rethrow_naming(impl_->path, e);
 }
 
 void ContainerWriter::set_index(std::size_t field, BBIOTree tree) {
@@ -392,7 +406,7 @@ void ContainerWriter::set_index(std::size_t field, BBIOTree tree) {
   impl_->indexes[field] = std::move(tree);
 }
 
-void ContainerWriter::finish(const Provenance& provenance, std::int64_t distinct_points) {
+void ContainerWriter::finish(const Provenance& provenance, std::int64_t distinct_points) try {
   Impl& w = *impl_;
   const std::string where = w.path.string();
   if (w.table.empty()) throw FormatError(where + ": no meta-cells to write (empty mesh)");
@@ -507,7 +521,8 @@ void ContainerWriter::finish(const Provenance& provenance, std::int64_t distinct
   w.fields64.clear();
   w.points32 = {}; w.points64 = {}; w.global_ids = {}; w.connectivity = {}; w.offsets = {};
   w.types = {}; w.metacell_ids = {}; w.boundary = {};
-  if (H5Fclose(w.file.release()) < 0) throw FormatError(where + ": cannot close the temporary file (disk full?)");
+  if (H5Fclose(w.file.release()) < 0)
+    throw FormatError(where + ": cannot close the temporary file (disk full?)" + h5::system_error_suffix());
   // Publish atomically; without overwrite, never replace a file that appeared meanwhile.
   int rc = 0;
   if (opt.overwrite) {
@@ -517,6 +532,8 @@ void ContainerWriter::finish(const Provenance& provenance, std::int64_t distinct
   }
   if (rc != 0) throw FormatError(where + ": cannot move the finished file into place: " + std::strerror(errno));
   w.finished = true;
+} catch (const FormatError& e) {
+  rethrow_naming(impl_->path, e);
 }
 
 }  // namespace metacell::format

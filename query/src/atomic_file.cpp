@@ -5,6 +5,8 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
+#include <cstring>
 #include <stdexcept>
 #include <string>
 #include <system_error>
@@ -40,11 +42,19 @@ AtomicFile::~AtomicFile() {
   std::filesystem::remove(temporary_, ignored);
 }
 
+void AtomicFile::check_written() {
+  if (stream_) return;
+  const int reason = errno != 0 ? errno : EIO;
+  throw std::runtime_error(target_.string() + ": cannot write " + temporary_.filename().string() + ": " +
+                           std::strerror(reason));
+}
+
 void AtomicFile::commit() {
   stream_.flush();
-  const bool written = static_cast<bool>(stream_);
+  check_written();
+  errno = 0;
   stream_.close();
-  if (!written || stream_.fail()) throw std::runtime_error(target_.string() + ": write failed (disk full?)");
+  check_written();
   std::error_code error;
   std::filesystem::rename(temporary_, target_, error);
   if (error) throw std::runtime_error(target_.string() + ": cannot rename into place: " + error.message());

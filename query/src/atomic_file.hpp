@@ -17,6 +17,9 @@ class AtomicFile {
   std::ofstream& stream() { return stream_; }
   const std::filesystem::path& temporary() const { return temporary_; }
   void commit();  // flushes, checks for write errors, renames; throws std::runtime_error on failure
+  // Throws (naming the file and the system's reason, e.g. "No space left on device") if a write
+  // failed; call it right after large writes, while errno still tells why.
+  void check_written();
 
  private:
   std::filesystem::path target_;

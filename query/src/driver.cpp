@@ -10,7 +10,10 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
+#include <atomic>
+#include <exception>
 #include <chrono>
 #include <csignal>
 #include <cstdint>
@@ -21,6 +24,7 @@
 #include <stdexcept>
 #include <string>
 #include <system_error>
+#include <thread>
 #include <vector>
 
 #include "atomic_file.hpp"
@@ -76,8 +80,45 @@ int guarded(const std::function<void()>& step) {
   }
 }
 
+// Open MPI busy-polls while a rank waits. A rank that waits for long (the host between job
+// requests, the workers while the host welds) would take a core from the ranks doing the work,
+// so long waits poll with short sleeps instead (at most 0.5 ms of added latency per message).
+class PoliteWait {
+ public:
+  void pause() {
+    std::this_thread::sleep_for(std::chrono::microseconds(sleep_us_));
+    sleep_us_ = std::min(sleep_us_ * 2, 500);
+  }
+
+ private:
+  int sleep_us_ = 20;
+};
+
+void wait_politely(MPI_Request& request, const char* call) {
+  PoliteWait wait;
+  for (;;) {
+    int done = 0;
+    mpi_check(MPI_Test(&request, &done, MPI_STATUS_IGNORE), call);
+    if (done) return;
+    wait.pause();
+  }
+}
+
+MPI_Status probe_politely(int source, int tag) {
+  PoliteWait wait;
+  for (;;) {
+    int found = 0;
+    MPI_Status status;
+    mpi_check(MPI_Iprobe(source, tag, MPI_COMM_WORLD, &found, &status), "MPI_Iprobe");
+    if (found) return status;
+    wait.pause();
+  }
+}
+
 int broadcast_code(int code) {
-  mpi_check(MPI_Bcast(&code, 1, MPI_INT, kHost, MPI_COMM_WORLD), "MPI_Bcast");
+  MPI_Request request;
+  mpi_check(MPI_Ibcast(&code, 1, MPI_INT, kHost, MPI_COMM_WORLD, &request), "MPI_Ibcast");
+  wait_politely(request, "MPI_Ibcast");
   return code;
 }
 
@@ -317,9 +358,14 @@ class StagedOutputs {
   bool committed_ = false;
 };
 
+// The message names the output the user asked for, not only its staging name.
 void write_surface(const std::filesystem::path& path, const std::filesystem::path& final_name, const Surface& s) {
-  if (final_name.extension() == ".vtp") write_vtp(path, s);
-  else write_ply(path, s);
+  try {
+    if (final_name.extension() == ".vtp") write_vtp(path, s);
+    else write_ply(path, s);
+  } catch (const std::runtime_error& e) {
+    throw RunError(1, final_name.string() + ": " + e.what());
+  }
 }
 
 struct MergeResult {
@@ -327,26 +373,51 @@ struct MergeResult {
   double merge_seconds = 0, write_seconds = 0;
 };
 
-// Welds and writes; `pieces_per_iso` is consumed iso by iso to bound the memory held at once.
+// Welds every isovalue's pieces into a surface, several isovalues at once on the host's cores
+// (the workers are done by now, so their cores are free); each weld is independent and
+// deterministic, so the threads change nothing in the output. Pieces are released as welded.
+std::vector<Surface> weld_all(std::vector<std::vector<SurfacePiece>>& pieces_per_iso, bool normals,
+                              format::Precision precision) {
+  std::vector<Surface> surfaces(pieces_per_iso.size());
+  std::vector<std::exception_ptr> failures(pieces_per_iso.size());
+  std::atomic<std::size_t> next{0};
+  const auto welder = [&] {
+    for (std::size_t k = next++; k < surfaces.size(); k = next++) {
+      try {
+        surfaces[k] = weld(pieces_per_iso[k], precision);
+        std::vector<SurfacePiece>().swap(pieces_per_iso[k]);
+        if (normals) compute_normals(surfaces[k]);
+      } catch (...) {
+        failures[k] = std::current_exception();
+      }
+    }
+  };
+  const std::size_t threads = std::min<std::size_t>(surfaces.size(), std::max(1u, std::thread::hardware_concurrency()));
+  std::vector<std::jthread> pool;
+  for (std::size_t t = 1; t < threads; ++t) pool.emplace_back(welder);
+  welder();
+  pool.clear();  // joins
+  for (const std::exception_ptr& failure : failures)
+    if (failure) std::rethrow_exception(failure);
+  return surfaces;
+}
+
+// Welds, then writes (temp names, renamed together at the end).
 MergeResult merge_and_write(std::vector<std::vector<SurfacePiece>>& pieces_per_iso, const DriverOptions& o,
                             const std::vector<std::filesystem::path>& outputs, double read_back_seconds,
                             format::Precision precision) {
   MergeResult result;
-  result.merge_seconds = read_back_seconds;
+  const auto t0 = Clock::now();
+  const std::vector<Surface> surfaces = weld_all(pieces_per_iso, o.normals, precision);
+  result.merge_seconds = read_back_seconds + seconds_since(t0);
   StagedOutputs staged(outputs);
+  const auto t1 = Clock::now();
   for (std::size_t k = 0; k < outputs.size(); ++k) {
-    const auto t0 = Clock::now();
-    Surface surface = weld(pieces_per_iso[k], precision);
-    pieces_per_iso[k].clear();
-    pieces_per_iso[k].shrink_to_fit();
-    if (o.normals) compute_normals(surface);
-    result.merge_seconds += seconds_since(t0);
-    const auto t1 = Clock::now();
-    write_surface(staged.staged(k), outputs[k], surface);
-    result.write_seconds += seconds_since(t1);
-    result.points.push_back(static_cast<std::int64_t>(surface.points.size()));
-    result.triangles.push_back(static_cast<std::int64_t>(surface.triangles.size()));
+    write_surface(staged.staged(k), outputs[k], surfaces[k]);
+    result.points.push_back(static_cast<std::int64_t>(surfaces[k].points.size()));
+    result.triangles.push_back(static_cast<std::int64_t>(surfaces[k].triangles.size()));
   }
+  result.write_seconds = seconds_since(t1);
   staged.commit();
   return result;
 }
@@ -461,8 +532,7 @@ std::vector<WorkerReport> host_dynamic(const Plan& plan, int workers) {
   std::size_t next = 0;
   bool failing = false;
   while (static_cast<int>(reports.size()) < workers) {
-    MPI_Status status;
-    mpi_check(MPI_Probe(MPI_ANY_SOURCE, MPI_ANY_TAG, MPI_COMM_WORLD, &status), "MPI_Probe");
+    const MPI_Status status = probe_politely(MPI_ANY_SOURCE, MPI_ANY_TAG);
     if (status.MPI_TAG == kTagRequest) {
       receive_int64s(status.MPI_SOURCE, kTagRequest);
       const bool stop = failing || next == plan.jobs.size();
@@ -481,8 +551,7 @@ std::vector<WorkerReport> host_dynamic(const Plan& plan, int workers) {
 std::vector<WorkerReport> host_collect(int workers) {
   std::vector<WorkerReport> reports;
   while (static_cast<int>(reports.size()) < workers) {
-    MPI_Status status;
-    mpi_check(MPI_Probe(MPI_ANY_SOURCE, kTagReport, MPI_COMM_WORLD, &status), "MPI_Probe");
+    const MPI_Status status = probe_politely(MPI_ANY_SOURCE, kTagReport);
     reports.push_back(receive_report(status));
   }
   return reports;

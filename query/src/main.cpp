@@ -50,6 +50,7 @@ int parse(int argc, char** argv, int rank, metacell::query::DriverOptions& o) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  metacell::format::reuse_freed_memory();
   MPI_Init(&argc, &argv);
   int rank = 0;
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);

@@ -66,9 +66,10 @@ std::string ply_header(const Surface& s) {
 
 constexpr std::size_t kFlushBytes = 1 << 20;
 
-void flush_if_full(std::ofstream& out, std::string& buffer, bool force = false) {
+void flush_if_full(AtomicFile& file, std::string& buffer, bool force = false) {
   if (!force && buffer.size() < kFlushBytes) return;
-  out.write(buffer.data(), static_cast<std::streamsize>(buffer.size()));
+  file.stream().write(buffer.data(), static_cast<std::streamsize>(buffer.size()));
+  file.check_written();
   buffer.clear();
 }
 
@@ -241,21 +242,20 @@ class PlyParser {
 void write_ply(const std::filesystem::path& path, const Surface& surface) {
   check_writable(path, surface);
   AtomicFile file(path);
-  std::ofstream& out = file.stream();
   std::string buffer = ply_header(surface);
   for (std::size_t i = 0; i < surface.points.size(); ++i) {
     for (double c : surface.points[i]) append_le(buffer, c);
     append_le(buffer, static_cast<float>(surface.scalars[i]));
     if (!surface.normals.empty())
       for (float c : surface.normals[i]) append_le(buffer, c);
-    flush_if_full(out, buffer);
+    flush_if_full(file, buffer);
   }
   for (const auto& t : surface.triangles) {
     append_le(buffer, std::uint8_t{3});
     for (std::int64_t v : t) append_le(buffer, static_cast<std::int32_t>(v));
-    flush_if_full(out, buffer);
+    flush_if_full(file, buffer);
   }
-  flush_if_full(out, buffer, true);
+  flush_if_full(file, buffer, true);
   file.commit();
 }
 

@@ -2,6 +2,7 @@
 
 #include <array>
 #include <bit>
+#include <cerrno>
 #include <cstring>
 #include <iterator>
 #include <stdexcept>
@@ -117,19 +118,31 @@ void ScratchWriter::put(std::uint32_t iso, std::int64_t metacell, const SurfaceP
   put_array(out_, piece.points);
   put_array(out_, piece.scalars);
   put_array(out_, piece.triangles);
-  if (!out_) throw std::runtime_error(path_.string() + ": cannot write the scratch file (disk full?)");
+  check_written();
+}
+
+void ScratchWriter::check_written() const {
+  if (out_) return;
+  throw std::runtime_error(path_.string() + ": cannot write the scratch file: " + std::strerror(errno != 0 ? errno : EIO));
 }
 
 void ScratchWriter::close() {
   out_.flush();
-  if (!out_) throw std::runtime_error(path_.string() + ": cannot write the scratch file (disk full?)");
+  check_written();
+  errno = 0;
   out_.close();
+  check_written();
 }
 
 std::vector<StoredPiece> read_scratch(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) throw std::runtime_error(path.string() + ": cannot open the scratch file");
-  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  // One read of the whole file: a stream iterator would copy it byte by byte.
+  const std::streamsize size = in.tellg();
+  if (size < 0) throw std::runtime_error(path.string() + ": cannot read the scratch file");
+  std::string bytes(static_cast<std::size_t>(size), '\0');
+  in.seekg(0);
+  if (!in.read(bytes.data(), size)) throw std::runtime_error(path.string() + ": cannot read the scratch file");
   return ScratchParser(path, std::move(bytes)).parse();
 }
 

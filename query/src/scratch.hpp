@@ -33,6 +33,8 @@ class ScratchWriter {
   const std::filesystem::path& path() const { return path_; }
 
  private:
+  void check_written() const;  // throws naming the file and the system's reason (a full disk)
+
   std::filesystem::path path_;
   std::ofstream out_;
   int cleanup_slot_ = -1;

@@ -107,6 +107,7 @@ void write_vtp(const std::filesystem::path& path, const Surface& surface, VtpEnc
       const std::uint64_t size = a.bytes.size();
       out.write(reinterpret_cast<const char*>(&size), sizeof size);
       out.write(a.bytes.data(), static_cast<std::streamsize>(a.bytes.size()));
+      file.check_written();
     }
     out << "\n  </AppendedData>\n";
   }

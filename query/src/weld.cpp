@@ -24,30 +24,89 @@ namespace {
 
 using Triangle = std::array<std::int64_t, 3>;
 
-struct KeyedPoint {
+// One point of one piece. Pieces from march() hold sorted, distinct keys, so gathering is a merge
+// of sorted runs (linear passes) rather than a sort, and every piece point learns its global index
+// directly instead of searching for it.
+struct PointRef {
   PointKey key;
-  std::array<double, 3> point;
-  double scalar;
+  std::uint32_t piece;
+  std::uint32_t local;
 };
 
-std::vector<KeyedPoint> gather_points(const std::vector<SurfacePiece>& pieces) {
-  std::vector<KeyedPoint> all;
-  for (const SurfacePiece& piece : pieces) {
-    if (piece.points.size() != piece.keys.size() || piece.scalars.size() != piece.keys.size())
-      throw std::invalid_argument("weld: a piece has keys, points and scalars of different lengths");
-    for (std::size_t i = 0; i < piece.keys.size(); ++i)
-      all.push_back({piece.keys[i], piece.points[i], piece.scalars[i]});
+struct Gathered {
+  std::vector<PointKey> keys;                  // distinct, ascending
+  std::vector<std::array<double, 3>> points;   // per key
+  std::vector<double> scalars;                 // per key
+  std::vector<std::size_t> piece_offset;       // piece p's points start at global_of[piece_offset[p]]
+  std::vector<std::int64_t> global_of;         // per piece point: index into keys
+};
+
+void check_piece(const SurfacePiece& piece) {
+  if (piece.points.size() != piece.keys.size() || piece.scalars.size() != piece.keys.size())
+    throw std::invalid_argument("weld: a piece has keys, points and scalars of different lengths");
+  if (piece.keys.size() > UINT32_MAX) throw std::length_error("weld: a piece has more than 2^32 points");
+}
+
+// Refs of all pieces, each piece's run sorted by key, then runs merged pairwise (stable).
+std::vector<PointRef> sorted_refs(const std::vector<SurfacePiece>& pieces, std::vector<std::size_t>& piece_offset) {
+  if (pieces.size() > UINT32_MAX) throw std::length_error("weld: more than 2^32 pieces");
+  std::vector<PointRef> refs;
+  std::vector<std::size_t> run_start;
+  piece_offset.clear();
+  for (std::size_t p = 0; p < pieces.size(); ++p) {
+    check_piece(pieces[p]);
+    piece_offset.push_back(refs.size());
+    run_start.push_back(refs.size());
+    for (std::size_t i = 0; i < pieces[p].keys.size(); ++i)
+      refs.push_back({pieces[p].keys[i], static_cast<std::uint32_t>(p), static_cast<std::uint32_t>(i)});
+    const auto first = refs.begin() + static_cast<std::ptrdiff_t>(run_start.back());
+    const auto by_key = [](const PointRef& a, const PointRef& b) { return a.key < b.key; };
+    if (!std::is_sorted(first, refs.end(), by_key)) std::stable_sort(first, refs.end(), by_key);
   }
-  // Ties on the key are broken by the point itself, so even inconsistent inputs weld the same way
-  // whatever the piece order.
-  std::sort(all.begin(), all.end(), [](const KeyedPoint& a, const KeyedPoint& b) {
-    if (a.key != b.key) return a.key < b.key;
-    if (a.point != b.point) return a.point < b.point;
-    return a.scalar < b.scalar;
-  });
-  all.erase(std::unique(all.begin(), all.end(), [](const KeyedPoint& a, const KeyedPoint& b) { return a.key == b.key; }),
-            all.end());
-  return all;
+  piece_offset.push_back(refs.size());
+  run_start.push_back(refs.size());
+  std::vector<PointRef> buffer(refs.size());
+  while (run_start.size() > 2) {
+    std::vector<std::size_t> merged_start;
+    for (std::size_t r = 0; r + 1 < run_start.size(); r += 2) {
+      const auto a = refs.begin() + static_cast<std::ptrdiff_t>(run_start[r]);
+      const auto b = refs.begin() + static_cast<std::ptrdiff_t>(run_start[r + 1]);
+      // An odd last run has no partner (c == b): the merge copies it as it is.
+      const auto c = r + 2 < run_start.size() ? refs.begin() + static_cast<std::ptrdiff_t>(run_start[r + 2]) : b;
+      std::merge(a, b, b, c, buffer.begin() + static_cast<std::ptrdiff_t>(run_start[r]),
+                 [](const PointRef& x, const PointRef& y) { return x.key < y.key; });
+      merged_start.push_back(run_start[r]);
+    }
+    merged_start.push_back(refs.size());
+    refs.swap(buffer);
+    run_start.swap(merged_start);
+  }
+  return refs;
+}
+
+// Distinct keys in order. A key several pieces share takes the smallest (point, scalar) among
+// them, so even inconsistent inputs weld the same way whatever the piece order.
+Gathered gather_points(const std::vector<SurfacePiece>& pieces) {
+  Gathered g;
+  const std::vector<PointRef> refs = sorted_refs(pieces, g.piece_offset);
+  g.global_of.resize(refs.size());
+  for (std::size_t i = 0; i < refs.size();) {
+    std::size_t j = i;
+    const PointRef* best = &refs[i];
+    for (; j < refs.size() && refs[j].key == refs[i].key; ++j) {
+      const SurfacePiece& pb = pieces[best->piece];
+      const SurfacePiece& pj = pieces[refs[j].piece];
+      const auto& qb = pb.points[best->local];
+      const auto& qj = pj.points[refs[j].local];
+      if (qj < qb || (qj == qb && pj.scalars[refs[j].local] < pb.scalars[best->local])) best = &refs[j];
+      g.global_of[g.piece_offset[refs[j].piece] + refs[j].local] = static_cast<std::int64_t>(g.keys.size());
+    }
+    g.keys.push_back(best->key);
+    g.points.push_back(pieces[best->piece].points[best->local]);
+    g.scalars.push_back(pieces[best->piece].scalars[best->local]);
+    i = j;
+  }
+  return g;
 }
 
 bool has_zero_area(const Surface& s, const Triangle& t) {
@@ -68,23 +127,23 @@ Triangle rotate_smallest_first(const Triangle& t) {
 
 // After rotation, (a, b, c) and (a, c, b) are the two orientations of one vertex set.
 struct OrientedTriangle {
-  Triangle canonical;   // rotated, smallest first
   Triangle vertex_set;  // ascending
-  bool positive;        // canonical[1] < canonical[2]
+  bool positive;        // the rotated triangle equals vertex_set
 };
 
 OrientedTriangle orient(const Triangle& t) {
   const Triangle c = rotate_smallest_first(t);
   const bool positive = c[1] < c[2];
-  return {c, positive ? c : Triangle{c[0], c[2], c[1]}, positive};
+  return {positive ? c : Triangle{c[0], c[2], c[1]}, positive};
 }
 
-// Keeps one triangle per vertex set whose orientations do not cancel.
+// Keeps one triangle per vertex set whose orientations do not cancel, in ascending order.
 std::vector<Triangle> resolve_duplicates(std::vector<OrientedTriangle> triangles) {
   std::sort(triangles.begin(), triangles.end(), [](const OrientedTriangle& a, const OrientedTriangle& b) {
     return a.vertex_set < b.vertex_set;
   });
   std::vector<Triangle> kept;
+  kept.reserve(triangles.size());
   for (std::size_t i = 0; i < triangles.size();) {
     std::size_t j = i;
     std::int64_t balance = 0;
@@ -96,7 +155,14 @@ std::vector<Triangle> resolve_duplicates(std::vector<OrientedTriangle> triangles
     }
     i = j;
   }
-  std::sort(kept.begin(), kept.end());
+  // Sorted by vertex set, the kept triangles are already grouped by their first (smallest) index;
+  // only within a group can a flipped one be out of order.
+  for (std::size_t i = 0; i < kept.size();) {
+    std::size_t j = i + 1;
+    while (j < kept.size() && kept[j][0] == kept[i][0]) ++j;
+    std::sort(kept.begin() + static_cast<std::ptrdiff_t>(i), kept.begin() + static_cast<std::ptrdiff_t>(j));
+    i = j;
+  }
   return kept;
 }
 
@@ -122,9 +188,9 @@ void drop_unused_points(Surface& s) {
 
 // Points that coincide at the stored coordinates' precision are one point: the smallest key of each
 // group stands for all. Coordinates are bit-identical across meta-cells, so this is deterministic.
-std::vector<std::int64_t> coincident_aliases(const std::vector<KeyedPoint>& points, format::Precision precision) {
+std::vector<std::int64_t> coincident_aliases(const std::vector<std::array<double, 3>>& points, format::Precision precision) {
   auto rounded = [&](std::size_t i) {
-    std::array<double, 3> r = points[i].point;
+    std::array<double, 3> r = points[i];
     if (precision == format::Precision::float32)
       for (double& x : r) x = static_cast<double>(static_cast<float>(x));
     return r;
@@ -146,33 +212,28 @@ std::vector<std::int64_t> coincident_aliases(const std::vector<KeyedPoint>& poin
 }  // namespace
 
 Surface weld(const std::vector<SurfacePiece>& pieces, format::Precision precision) {
-  const std::vector<KeyedPoint> points = gather_points(pieces);
-  const std::vector<std::int64_t> alias = coincident_aliases(points, precision);
+  Gathered g = gather_points(pieces);
+  const std::vector<std::int64_t> alias = coincident_aliases(g.points, precision);
   Surface surface;
-  surface.points.reserve(points.size());
-  surface.scalars.reserve(points.size());
-  std::vector<PointKey> keys;
-  keys.reserve(points.size());
-  for (const KeyedPoint& p : points) {
-    keys.push_back(p.key);
-    surface.points.push_back(p.point);
-    surface.scalars.push_back(p.scalar);
-  }
+  surface.points = std::move(g.points);
+  surface.scalars = std::move(g.scalars);
 
   std::vector<OrientedTriangle> triangles;
-  for (const SurfacePiece& piece : pieces) {
-    std::vector<std::int64_t> to_global(piece.keys.size());
-    for (std::size_t i = 0; i < piece.keys.size(); ++i)
-      to_global[i] = alias[static_cast<std::size_t>(std::lower_bound(keys.begin(), keys.end(), piece.keys[i]) - keys.begin())];
+  std::size_t total = 0;
+  for (const SurfacePiece& piece : pieces) total += piece.triangles.size();
+  triangles.reserve(total);
+  for (std::size_t p = 0; p < pieces.size(); ++p) {
+    const SurfacePiece& piece = pieces[p];
+    const std::int64_t* to_global = g.global_of.data() + g.piece_offset[p];
     for (const auto& t : piece.triangles) {
       for (std::int32_t v : t)
         if (v < 0 || static_cast<std::size_t>(v) >= piece.keys.size())
           throw std::invalid_argument("weld: a triangle indexes a point outside its piece");
-      const Triangle g{to_global[static_cast<std::size_t>(t[0])], to_global[static_cast<std::size_t>(t[1])],
-                       to_global[static_cast<std::size_t>(t[2])]};
-      if (g[0] == g[1] || g[1] == g[2] || g[0] == g[2]) continue;
-      if (has_zero_area(surface, g)) continue;
-      triangles.push_back(orient(g));
+      const Triangle w{alias[static_cast<std::size_t>(to_global[t[0]])], alias[static_cast<std::size_t>(to_global[t[1]])],
+                       alias[static_cast<std::size_t>(to_global[t[2]])]};
+      if (w[0] == w[1] || w[1] == w[2] || w[0] == w[2]) continue;
+      if (has_zero_area(surface, w)) continue;
+      triangles.push_back(orient(w));
     }
   }
   surface.triangles = resolve_duplicates(std::move(triangles));

@@ -4,14 +4,19 @@
 // to whichever worker asks (paper §4: self-scheduling) and assembles the image; workers open the
 // container with independent MPI-IO and read only the meta-cells their tiles need. A tile's pixels
 // do not depend on which rank renders it, so the image is the same for every N.
+#include <sys/resource.h>
+
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <thread>
 
 #include "metacell/render.hpp"
 
@@ -23,13 +28,14 @@ double seconds_since(Clock::time_point start) { return std::chrono::duration<dou
 
 constexpr int kExitError = 1, kExitBadInput = 2, kExitOutputExists = 3;
 constexpr int kTagRequest = 1, kTagAssign = 2, kTagWorkerSummary = 3;
-constexpr int kHeader = 12;  // doubles before the pixels in a tile result
+constexpr int kHeader = 13;  // doubles before the pixels in a tile result
 
 struct Options {
   std::string input, output, field, tf = "grayscale-ramp", size = "512x512", tiles = "16x16", camera_file;
   std::string background = "0,0,0", float_output, stats_output;
+  std::string test_fault;  // tests only: "kill" or "throw" in worker rank 1 after its first tile
   double azimuth = 0, elevation = 0, zoom = 1, cutoff = 0.999, opacity_scale = 1;
-  int views = 1;
+  int views = 1, cache_mb = 128;
   bool ortho = false, reference = false, force = false, alpha = false, tet_clip = false, read_invisible = false;
 };
 
@@ -81,6 +87,7 @@ Job prepare_job(const Options& opt, const format::ContainerReader& reader) {
   job.render.opacity_cutoff = opt.cutoff;
   job.render.face_sweep = !opt.tet_clip;
   job.render.skip_invisible = !opt.read_invisible;
+  job.render.cache_bytes = static_cast<std::size_t>(opt.cache_mb) << 20;
   job.background = parse_background(opt.background);
   const auto& info = reader.info();
   if (info.fields.empty()) throw RenderError(opt.input + ": the container has no point field");
@@ -111,7 +118,7 @@ struct TileRecord {
 std::vector<double> pack_stats(int view, int tile, const TileStats& s, double seconds) {
   return {double(view), double(tile), double(s.metacells_overlapping), double(s.metacells_invisible),
           double(s.metacells_read), double(s.bytes_read), double(s.fragments), double(s.compositing_passes),
-          s.seconds_read, s.seconds_project, s.seconds_composite, seconds};
+          s.seconds_read, s.seconds_project, s.seconds_composite, seconds, double(s.metacells_loaded)};
 }
 
 TileRecord unpack_stats(const double* h, int worker, const std::vector<Tile>& tiles) {
@@ -130,6 +137,7 @@ TileRecord unpack_stats(const double* h, int worker, const std::vector<Tile>& ti
   r.stats.seconds_project = h[9];
   r.stats.seconds_composite = h[10];
   r.seconds = h[11];
+  r.stats.metacells_loaded = std::int64_t(h[12]);
   return r;
 }
 
@@ -140,17 +148,36 @@ void copy_tile(const Tile& t, const float* src, Image& image) {
       std::copy(src + k, src + k + 4, &image.rgba[4 * (std::size_t(y) * std::size_t(image.width) + std::size_t(x))]);
 }
 
-std::vector<float> extract_tile(const Tile& t, const Image& image) {
-  std::vector<float> out;
-  for (int y = t.y0; y < t.y1; ++y)
-    for (int x = t.x0; x < t.x1; ++x) {
-      const float* p = &image.rgba[4 * (std::size_t(y) * std::size_t(image.width) + std::size_t(x))];
-      out.insert(out.end(), p, p + 4);
-    }
-  return out;
+Image blank(int w, int h) { return {w, h, std::vector<float>(4 * std::size_t(w) * std::size_t(h), 0.0f)}; }
+
+// An image covering just tile `t` (see Image::x0).
+Image blank_tile(const Tile& t) {
+  Image image = blank(t.x1 - t.x0, t.y1 - t.y0);
+  image.x0 = t.x0;
+  image.y0 = t.y0;
+  return image;
 }
 
-Image blank(int w, int h) { return {w, h, std::vector<float>(4 * std::size_t(w) * std::size_t(h), 0.0f)}; }
+// Open MPI busy-polls while a rank waits; the host waits for tile requests most of the time, and
+// on a machine with as many cores as ranks that spinning takes CPU from the workers. It polls
+// with short sleeps instead (at most 0.5 ms of added latency per request).
+MPI_Status probe_politely(int source, int tag) {
+  int sleep_us = 20;
+  for (;;) {
+    int found = 0;
+    MPI_Status status;
+    MPI_Iprobe(source, tag, MPI_COMM_WORLD, &found, &status);
+    if (found) return status;
+    std::this_thread::sleep_for(std::chrono::microseconds(sleep_us));
+    sleep_us = std::min(2 * sleep_us, 500);
+  }
+}
+
+double peak_rss_bytes() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return 1024.0 * static_cast<double>(usage.ru_maxrss);  // Linux: kilobytes
+}
 
 // Host side of one view: hand out tiles, collect results, then release the workers.
 Image host_view(const Job& job, int ranks, std::vector<TileRecord>& records) {
@@ -159,8 +186,7 @@ Image host_view(const Job& job, int ranks, std::vector<TileRecord>& records) {
   int next = 0, released = 0;
   std::vector<double> message;
   while (released < ranks - 1) {
-    MPI_Status status;
-    MPI_Probe(MPI_ANY_SOURCE, kTagRequest, MPI_COMM_WORLD, &status);
+    const MPI_Status status = probe_politely(MPI_ANY_SOURCE, kTagRequest);
     int count = 0;
     MPI_Get_count(&status, MPI_DOUBLE, &count);
     message.resize(static_cast<std::size_t>(count));
@@ -178,11 +204,21 @@ Image host_view(const Job& job, int ranks, std::vector<TileRecord>& records) {
   return image;
 }
 
-// Worker side of one view: ask, render, send back, until told -1.
-void worker_view(const Job& job, int view, format::ContainerReader& reader, double& busy, int& tiles_done) {
-  const std::vector<Tile> tiles = make_tiles(job.width, job.height, job.render.tiles_x, job.render.tiles_y);
+// --test-worker-fault: worker rank 1 dies (SIGKILL, as a crash or the OOM killer would do it) or
+// throws after rendering its first tile, while the other workers still have tiles to render.
+void inject_fault_for_tests(const Options& opt, int tiles_done) {
+  int rank = 0;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  if (opt.test_fault.empty() || rank != 1 || tiles_done != 1) return;
+  if (opt.test_fault == "kill") std::raise(SIGKILL);
+  throw RenderError("worker rank 1: injected fault (--test-worker-fault)");
+}
+
+// Worker side of one view: ask, render, send back, until told -1. The renderer lives across
+// views: meta-cells it keeps are not read again.
+void worker_view(const Job& job, int view, TileRenderer& renderer, double& busy, int& tiles_done) {
   const View v(job.cameras[static_cast<std::size_t>(view)], job.width, job.height);
-  Image scratch = blank(job.width, job.height);
+  renderer.set_view(v);
   std::vector<double> message;  // empty = "ready"
   for (;;) {
     MPI_Send(message.data(), int(message.size()), MPI_DOUBLE, 0, kTagRequest, MPI_COMM_WORLD);
@@ -191,29 +227,31 @@ void worker_view(const Job& job, int view, format::ContainerReader& reader, doub
     if (assign < 0) return;
     const auto start = Clock::now();
     TileStats stats;
-    const Tile& tile = tiles[static_cast<std::size_t>(assign)];
-    render_tile(reader, job.field, job.tf, v, tile, job.render, scratch, stats);
+    Image scratch = blank_tile(renderer.tile(static_cast<std::size_t>(assign)));
+    renderer.render(static_cast<std::size_t>(assign), scratch, stats);
     const double seconds = seconds_since(start);
     busy += seconds;
     ++tiles_done;
+    inject_fault_for_tests(job.opt, tiles_done);
     message = pack_stats(view, assign, stats, seconds);
-    for (float f : extract_tile(tile, scratch)) message.push_back(f);
+    message.insert(message.end(), scratch.rgba.begin(), scratch.rgba.end());
   }
 }
 
 // Serial: one rank renders every tile (or the reference image).
-Image serial_view(const Job& job, int view, format::ContainerReader& reader, std::vector<TileRecord>& records) {
+Image serial_view(const Job& job, int view, format::ContainerReader& reader, TileRenderer& renderer,
+                  std::vector<TileRecord>& records) {
   const View v(job.cameras[static_cast<std::size_t>(view)], job.width, job.height);
   if (job.opt.reference) return render_reference(reader, job.field, job.tf, v);
-  const std::vector<Tile> tiles = make_tiles(job.width, job.height, job.render.tiles_x, job.render.tiles_y);
+  renderer.set_view(v);
   Image image = blank(job.width, job.height);
-  for (std::size_t i = 0; i < tiles.size(); ++i) {
+  for (std::size_t i = 0; i < renderer.tile_count(); ++i) {
     const auto start = Clock::now();
     TileRecord r;
     r.view = view;
     r.tile = int(i);
-    r.box = tiles[i];
-    render_tile(reader, job.field, job.tf, v, tiles[i], job.render, image, r.stats);
+    r.box = renderer.tile(i);
+    renderer.render(i, image, r.stats);
     r.seconds = seconds_since(start);
     records.push_back(r);
   }
@@ -249,12 +287,14 @@ void write_stats(const Job& job, const std::vector<TileRecord>& records, const n
                      {"box", {r.box.x0, r.box.y0, r.box.x1, r.box.y1}},
                      {"metacells_overlapping", r.stats.metacells_overlapping},
                      {"metacells_invisible", r.stats.metacells_invisible},
-                     {"metacells_read", r.stats.metacells_read}, {"bytes_read", r.stats.bytes_read},
+                     {"metacells_read", r.stats.metacells_read}, {"metacells_loaded", r.stats.metacells_loaded},
+                     {"bytes_read", r.stats.bytes_read},
                      {"fragments", r.stats.fragments}, {"compositing_passes", r.stats.compositing_passes},
                      {"seconds", r.seconds}, {"seconds_read", r.stats.seconds_read},
                      {"seconds_project", r.stats.seconds_project}, {"seconds_composite", r.stats.seconds_composite}});
   }
-  j["totals"] = {{"metacells_read", total.metacells_read}, {"metacells_invisible", total.metacells_invisible},
+  j["totals"] = {{"metacells_read", total.metacells_read}, {"metacells_loaded", total.metacells_loaded},
+                 {"metacells_invisible", total.metacells_invisible},
                  {"bytes_read", total.bytes_read}, {"fragments", total.fragments},
                  {"compositing_passes", total.compositing_passes}, {"seconds_read", total.seconds_read},
                  {"seconds_project", total.seconds_project}, {"seconds_composite", total.seconds_composite}};
@@ -264,7 +304,12 @@ void write_stats(const Job& job, const std::vector<TileRecord>& records, const n
   {
     std::ofstream f(tmp);
     f << j.dump(2) << "\n";
-    if (!f) throw RenderError(out.string() + ": cannot write the statistics");
+    f.close();
+    if (!f) {
+      std::error_code ignored;
+      std::filesystem::remove(tmp, ignored);
+      throw RenderError(out.string() + ": cannot write the statistics");
+    }
   }
   std::filesystem::rename(tmp, out);
 }
@@ -280,7 +325,12 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--zoom", o.zoom, "magnification (> 1 moves closer)");
   app.add_option("--camera", o.camera_file, "camera JSON {position, focal_point, view_up, view_angle, orthographic, parallel_scale}");
   app.add_flag("--ortho", o.ortho, "orthographic projection");
-  app.add_option("--tiles", o.tiles, "tiles WxH (default 16x16)");
+  app.add_option("--tiles", o.tiles,
+                 "tiles WxH (default 16x16: a tile visits only the faces that reach it, so small tiles cost little "
+                 "and keep their pixel lists in cache; 1x1 holds lists for the whole image)");
+  app.add_option("--cache-mb", o.cache_mb,
+                 "per worker, keep read meta-cells (faces, per-view projection) up to this many MiB (default 128)")
+      ->check(CLI::Range(1, 1 << 20));
   app.add_option("--views", o.views, "render K views, 60 degrees apart in azimuth");
   app.add_option("--background", o.background, "R,G,B in 0..1 (or 0..255)");
   app.add_option("--float", o.float_output, "also write linear RGB floats (PFM)");
@@ -294,6 +344,7 @@ void add_options(CLI::App& app, Options& o) {
   app.add_flag("--reference", o.reference, "slow reference ray caster (rank 0 only)");
   app.add_flag("--tet-clip", o.tet_clip, "clip rays against whole tets instead of ZSweep's face crossings");
   app.add_flag("--force", o.force, "replace existing outputs");
+  app.add_option("--test-worker-fault", o.test_fault, "tests only")->group("")->check(CLI::IsMember({"kill", "throw"}));
 }
 
 int render_all(const Job& job, int rank, int ranks, std::vector<TileRecord>& records, nlohmann::json& workers,
@@ -306,6 +357,8 @@ int render_all(const Job& job, int rank, int ranks, std::vector<TileRecord>& rec
   if (parallel && rank != 0) open = {format::IoMode::independent, worker_comm};
   std::optional<format::ContainerReader> reader;
   if (!parallel || rank != 0) reader.emplace(job.opt.input, open);  // the host reads nothing
+  std::optional<TileRenderer> renderer;
+  if (reader) renderer.emplace(*reader, job.field, job.tf, job.render);
   phases["open"] = seconds_since(start);
   double busy = 0;
   int tiles_done = 0;
@@ -314,7 +367,7 @@ int render_all(const Job& job, int rank, int ranks, std::vector<TileRecord>& rec
     start = Clock::now();
     if (!parallel) {
       if (rank == 0) {
-        const Image image = serial_view(job, v, *reader, records);
+        const Image image = serial_view(job, v, *reader, *renderer, records);
         render_seconds += seconds_since(start);
         start = Clock::now();
         write_outputs(job, v, image);
@@ -327,27 +380,30 @@ int render_all(const Job& job, int rank, int ranks, std::vector<TileRecord>& rec
       write_outputs(job, v, image);
       write_seconds += seconds_since(start);
     } else {
-      worker_view(job, v, *reader, busy, tiles_done);
+      worker_view(job, v, *renderer, busy, tiles_done);
     }
   }
   phases["render"] = render_seconds;
   phases["write"] = write_seconds;
   if (parallel) {
-    double summary[2] = {busy, double(tiles_done)};
+    double summary[3] = {busy, double(tiles_done), peak_rss_bytes()};
     if (rank == 0) {
       for (int w = 1; w < ranks; ++w) {
-        MPI_Recv(summary, 2, MPI_DOUBLE, w, kTagWorkerSummary, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
-        workers.push_back({{"rank", w}, {"busy_seconds", summary[0]}, {"tiles", int(summary[1])}});
+        MPI_Recv(summary, 3, MPI_DOUBLE, w, kTagWorkerSummary, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+        workers.push_back({{"rank", w}, {"busy_seconds", summary[0]}, {"tiles", int(summary[1])},
+                           {"peak_rss_bytes", std::int64_t(summary[2])}});
       }
     } else {
-      MPI_Send(summary, 2, MPI_DOUBLE, 0, kTagWorkerSummary, MPI_COMM_WORLD);
+      MPI_Send(summary, 3, MPI_DOUBLE, 0, kTagWorkerSummary, MPI_COMM_WORLD);
     }
+    renderer.reset();
     reader.reset();
     MPI_Comm_free(&worker_comm);
   } else if (rank == 0) {
     double seconds = 0;
     for (const auto& r : records) seconds += r.seconds;
-    workers.push_back({{"rank", 0}, {"busy_seconds", seconds}, {"tiles", int(records.size())}});
+    workers.push_back({{"rank", 0}, {"busy_seconds", seconds}, {"tiles", int(records.size())},
+                       {"peak_rss_bytes", std::int64_t(peak_rss_bytes())}});
   }
   return 0;
 }

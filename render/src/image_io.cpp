@@ -3,11 +3,13 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <limits>
+#include <memory>
 #include <sstream>
 
 #include "metacell/render.hpp"
@@ -19,14 +21,47 @@ std::filesystem::path temporary_name(const std::filesystem::path& file) {
   return file.string() + ".partial-" + std::to_string(::getpid());
 }
 
-void commit(const std::filesystem::path& tmp, const std::filesystem::path& file) {
-  std::error_code ec;
-  std::filesystem::rename(tmp, file, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ec);
-    throw RenderError(file.string() + ": cannot write: " + ec.message());
+// Writes under a temporary name beside the file and renames it into place on commit(). Any
+// failure (a full disk) removes the temporary file and names the file and the system's reason.
+class AtomicWriter {
+ public:
+  explicit AtomicWriter(std::filesystem::path file) : file_(std::move(file)), tmp_(temporary_name(file_)) {
+    out_.reset(std::fopen(tmp_.c_str(), "wb"));
+    if (!out_) fail("cannot create " + tmp_.filename().string());
   }
-}
+  ~AtomicWriter() {
+    if (committed_) return;
+    out_.reset();
+    std::error_code ignored;
+    std::filesystem::remove(tmp_, ignored);
+  }
+  AtomicWriter(const AtomicWriter&) = delete;
+  AtomicWriter& operator=(const AtomicWriter&) = delete;
+
+  std::FILE* stream() { return out_.get(); }
+  void write(const void* data, std::size_t bytes) {
+    if (std::fwrite(data, 1, bytes, out_.get()) != bytes) fail("cannot write");
+  }
+  [[noreturn]] void fail(const std::string& what) const {
+    throw RenderError(file_.string() + ": " + what + ": " + std::strerror(errno != 0 ? errno : EIO));
+  }
+  void commit() {
+    if (std::fflush(out_.get()) != 0 || std::ferror(out_.get())) fail("cannot write");
+    if (std::fclose(out_.release()) != 0) fail("cannot write");
+    std::error_code ec;
+    std::filesystem::rename(tmp_, file_, ec);
+    if (ec) throw RenderError(file_.string() + ": cannot write: " + ec.message());
+    committed_ = true;
+  }
+
+ private:
+  struct Closer {
+    void operator()(std::FILE* f) const { std::fclose(f); }
+  };
+  std::filesystem::path file_, tmp_;
+  std::unique_ptr<std::FILE, Closer> out_;
+  bool committed_ = false;
+};
 
 // The pixel over the background, RGB.
 Vec3 over(const float* px, const Vec3& bg) {
@@ -119,33 +154,27 @@ void write_png(const Image& image, const std::filesystem::path& file, const Vec3
   png.width = static_cast<png_uint_32>(image.width);
   png.height = static_cast<png_uint_32>(image.height);
   png.format = with_alpha ? PNG_FORMAT_RGBA : PNG_FORMAT_RGB;
-  const auto tmp = temporary_name(file);
-  if (!png_image_write_to_file(&png, tmp.c_str(), 0, bytes.data(), 0, nullptr)) {
-    std::error_code ec;
-    std::filesystem::remove(tmp, ec);
-    throw RenderError(file.string() + ": cannot write PNG: " + png.message);
-  }
-  commit(tmp, file);
+  AtomicWriter out(file);
+  errno = 0;
+  if (!png_image_write_to_stdio(&png, out.stream(), 0, bytes.data(), 0, nullptr))
+    out.fail(std::string("cannot write PNG (") + png.message + ")");
+  out.commit();
 }
 
 void write_pfm(const Image& image, const std::filesystem::path& file, const Vec3& background) {
   check_size(image);
-  const auto tmp = temporary_name(file);
-  {
-    std::ofstream out(tmp, std::ios::binary);
-    if (!out) throw RenderError(file.string() + ": cannot create " + tmp.string());
-    out << "PF\n" << image.width << " " << image.height << "\n-1.0\n";  // negative scale: little endian
-    std::vector<float> row(3 * static_cast<std::size_t>(image.width));
-    for (int y = image.height - 1; y >= 0; --y) {
-      for (int x = 0; x < image.width; ++x) {
-        const Vec3 rgb = over(&image.rgba[4 * (static_cast<std::size_t>(y) * static_cast<std::size_t>(image.width) + static_cast<std::size_t>(x))], background);
-        for (int c = 0; c < 3; ++c) row[3 * static_cast<std::size_t>(x) + static_cast<std::size_t>(c)] = static_cast<float>(rgb[c]);
-      }
-      out.write(reinterpret_cast<const char*>(row.data()), static_cast<std::streamsize>(row.size() * sizeof(float)));
+  AtomicWriter out(file);
+  const std::string header = "PF\n" + std::to_string(image.width) + " " + std::to_string(image.height) + "\n-1.0\n";
+  out.write(header.data(), header.size());  // negative scale: little endian
+  std::vector<float> row(3 * static_cast<std::size_t>(image.width));
+  for (int y = image.height - 1; y >= 0; --y) {
+    for (int x = 0; x < image.width; ++x) {
+      const Vec3 rgb = over(&image.rgba[4 * (static_cast<std::size_t>(y) * static_cast<std::size_t>(image.width) + static_cast<std::size_t>(x))], background);
+      for (int c = 0; c < 3; ++c) row[3 * static_cast<std::size_t>(x) + static_cast<std::size_t>(c)] = static_cast<float>(rgb[c]);
     }
-    if (!out) throw RenderError(file.string() + ": write failed");
+    out.write(row.data(), row.size() * sizeof(float));
   }
-  commit(tmp, file);
+  out.commit();
 }
 
 Image read_image(const std::filesystem::path& file) {

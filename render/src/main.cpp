@@ -1,11 +1,14 @@
 // metacell-render: MPI volume rendering of a metacell container (see driver.cpp).
 #include <mpi.h>
 
+#include "metacell/format.hpp"
+
 namespace metacell::render {
 int run_driver(int argc, char** argv);
 }
 
 int main(int argc, char** argv) {
+  metacell::format::reuse_freed_memory();
   MPI_Init(&argc, &argv);
   const int code = metacell::render::run_driver(argc, argv);
   MPI_Finalize();

@@ -110,11 +110,14 @@ bool composite(const TransferFunction& tf, const Fragment* begin, const Fragment
 }
 
 void store_tile(const Tile& tile, const std::vector<PixelSum>& sums, Image& image) {
+  if (tile.x0 < image.x0 || tile.y0 < image.y0 || tile.x1 > image.x0 + image.width || tile.y1 > image.y0 + image.height)
+    throw RenderError("internal: a tile outside the image it is stored into");
   const auto width = static_cast<std::size_t>(tile.x1 - tile.x0);
   for (int y = tile.y0; y < tile.y1; ++y)
     for (int x = tile.x0; x < tile.x1; ++x) {
       const PixelSum& p = sums[static_cast<std::size_t>(y - tile.y0) * width + static_cast<std::size_t>(x - tile.x0)];
-      float* out = &image.rgba[4 * (static_cast<std::size_t>(y) * static_cast<std::size_t>(image.width) + static_cast<std::size_t>(x))];
+      float* out = &image.rgba[4 * (static_cast<std::size_t>(y - image.y0) * static_cast<std::size_t>(image.width) +
+                                    static_cast<std::size_t>(x - image.x0))];
       for (int c = 0; c < 3; ++c) out[c] = static_cast<float>(p.rgb[c]);
       out[3] = static_cast<float>(p.alpha);
     }

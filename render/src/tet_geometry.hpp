@@ -60,9 +60,4 @@ struct SweepEvent {
   double near_depth;
 };
 
-// ZSweep proper over the given meta-cells (src/zsweep_faces.cpp).
-void sweep_faces(format::ContainerReader& reader, std::size_t field, const TransferFunction& tf, const View& view,
-                 const Tile& tile, const RenderOptions& options, const std::vector<SweepEvent>& events, Image& image,
-                 TileStats& stats);
-
 }  // namespace metacell::render::detail

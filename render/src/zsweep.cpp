@@ -19,7 +19,7 @@
 #include <limits>
 
 #include "metacell/render.hpp"
-#include "tet_geometry.hpp"
+#include "sweep_cache.hpp"
 
 namespace metacell::render {
 namespace {
@@ -151,6 +151,7 @@ void TileStats::add(const TileStats& o) {
   metacells_overlapping += o.metacells_overlapping;
   metacells_invisible += o.metacells_invisible;
   metacells_read += o.metacells_read;
+  metacells_loaded += o.metacells_loaded;
   bytes_read += o.bytes_read;
   fragments += o.fragments;
   compositing_passes += o.compositing_passes;
@@ -173,11 +174,13 @@ std::vector<Tile> make_tiles(int width, int height, int tiles_x, int tiles_y) {
   return tiles;
 }
 
-void render_tile(format::ContainerReader& reader, std::size_t field, const TransferFunction& tf, const View& view,
-                 const Tile& tile, const RenderOptions& options, Image& image, TileStats& stats) {
+namespace {
+
+// The tet-clipping alternative (--tet-clip): reads every meta-cell again for each tile.
+void render_tile_clipped(format::ContainerReader& reader, std::size_t field, const TransferFunction& tf, const View& view,
+                         const Tile& tile, const RenderOptions& options, Image& image, TileStats& stats) {
   if (tile.x1 <= tile.x0 || tile.y1 <= tile.y0) return;
   const std::vector<Candidate> candidates = visible_candidates(reader, field, tf, view, tile, options.skip_invisible, stats);
-  if (options.face_sweep) return detail::sweep_faces(reader, field, tf, view, tile, options, candidates, image, stats);
   TileBuffer buffer(view, tile);
   const std::array<int, 4> clip{tile.x0, tile.y0, tile.x1 - 1, tile.y1 - 1};
   std::vector<detail::PreparedTet> tets;
@@ -190,6 +193,7 @@ void render_tile(format::ContainerReader& reader, std::size_t field, const Trans
       break;
     }
     const format::MetaCell metacell = detail::read_counted(reader, c.id, field, stats);
+    ++stats.metacells_loaded;
     start = Clock::now();
     detail::prepare_tets(metacell, view, clip, tets);
     stats.fragments += buffer.add_tets(tets);
@@ -201,12 +205,50 @@ void render_tile(format::ContainerReader& reader, std::size_t field, const Trans
   buffer.store(image);
 }
 
+}  // namespace
+
+struct TileRenderer::State {
+  State(format::ContainerReader& reader, std::size_t field, const TransferFunction& tf, const RenderOptions& options)
+      : scene(reader, field, tf, options) {}
+  detail::SweepScene scene;
+};
+
+TileRenderer::TileRenderer(format::ContainerReader& reader, std::size_t field, const TransferFunction& tf,
+                           const RenderOptions& options)
+    : state_(std::make_unique<State>(reader, field, tf, options)) {}
+TileRenderer::~TileRenderer() = default;
+
+void TileRenderer::set_view(const View& view) {
+  const RenderOptions& o = state_->scene.options();
+  state_->scene.begin_view(view, detail::uniform_grid(view.width(), view.height(), o.tiles_x, o.tiles_y));
+}
+
+void TileRenderer::set_view(const View& view, const Tile& only) { state_->scene.begin_view(view, detail::single_tile_grid(only)); }
+
+std::size_t TileRenderer::tile_count() const { return state_->scene.grid().count(); }
+Tile TileRenderer::tile(std::size_t index) const { return state_->scene.grid().tile(index); }
+
+void TileRenderer::render(std::size_t index, Image& image, TileStats& stats) {
+  detail::SweepScene& scene = state_->scene;
+  if (scene.options().face_sweep) return detail::sweep_faces(scene, index, image, stats);
+  render_tile_clipped(scene.reader(), scene.field(), scene.tf(), scene.view(), tile(index), scene.options(), image, stats);
+}
+
+void render_tile(format::ContainerReader& reader, std::size_t field, const TransferFunction& tf, const View& view,
+                 const Tile& tile, const RenderOptions& options, Image& image, TileStats& stats) {
+  if (tile.x1 <= tile.x0 || tile.y1 <= tile.y0) return;
+  TileRenderer renderer(reader, field, tf, options);
+  renderer.set_view(view, tile);
+  renderer.render(0, image, stats);
+}
+
 Image render_tiles(format::ContainerReader& reader, std::size_t field, const TransferFunction& tf, const View& view,
                    const RenderOptions& options, TileStats& stats) {
   Image image{view.width(), view.height(), {}};
   image.rgba.assign(4 * static_cast<std::size_t>(image.width) * static_cast<std::size_t>(image.height), 0.0f);
-  for (const Tile& tile : make_tiles(view.width(), view.height(), options.tiles_x, options.tiles_y))
-    render_tile(reader, field, tf, view, tile, options, image, stats);
+  TileRenderer renderer(reader, field, tf, options);
+  renderer.set_view(view);
+  for (std::size_t i = 0; i < renderer.tile_count(); ++i) renderer.render(i, image, stats);
   return image;
 }
 

@@ -2,26 +2,32 @@
 //
 // Instead of clipping rays against whole tets, every distinct face of the meta-cells read for a
 // tile is projected once (faces shared by two meta-cells are recognised by their global vertex
-// ids) and each covered pixel records a crossing (depth, scalar, face, leaves-its-tet). Between two
-// consecutive crossings of a pixel the ray is inside one tet, unless the first is an exit: a face
-// the ray leaves through that no other tet read for the tile shares. That is a boundary face of
-// the mesh (the gap behind it, a hole, concavity or the outside, contributes nothing) or borders
-// a meta-cell left unread because its scalar interval is invisible (contributing nothing either);
-// not the container's boundary flags, which know nothing of unread meta-cells. Whether a face is
-// shared is settled before its segments are composited: a meta-cell holding the far side of a
-// face has its nearest depth in front of the crossing, so the sweep has read it. A crossing in
-// front of the sweep depth is final once the next one is too, so each pixel composites the pairs
-// in front of the next meta-cell's nearest depth; within a meta-cell faces are projected in order
-// of their nearest vertex, and a list longer than 64 forces compositing up to there. A ray starting inside the mesh (camera inside)
-// gets a crossing at depth 0 with the scalar of the tet holding its origin. Zero-volume tets are
-// not projected (see tet_geometry.hpp) but do share their faces: they glue their neighbours.
+// ids, src/sweep_cache.hpp) and each covered pixel records a crossing (depth, scalar, face,
+// leaves-its-tet). Between two consecutive crossings of a pixel the ray is inside one tet, unless
+// the first is an exit: a face the ray leaves through that no other tet read for the tile shares.
+// That is a boundary face of the mesh (the gap behind it, a hole, concavity or the outside,
+// contributes nothing) or borders a meta-cell left unread because its scalar interval is invisible
+// (contributing nothing either); not the container's boundary flags alone, which know nothing of
+// unread meta-cells. Whether a face is shared is settled before its segments are composited: a
+// meta-cell holding the far side of a face has its nearest depth in front of the crossing, so the
+// sweep has read it. A crossing in front of the sweep depth is final once the next one is too, so
+// each pixel composites the pairs in front of the next meta-cell's nearest depth; within a
+// meta-cell faces are projected in order of their nearest vertex, and a list longer than 64 (or
+// twice what the last forced pass had to keep) forces compositing up to there. A ray starting
+// inside the mesh (camera inside) gets a crossing at depth 0 with the scalar of the tet holding
+// its origin. Zero-volume tets are not projected (see tet_geometry.hpp) but do share their faces:
+// they glue their neighbours.
+//
+// A tile visits only the faces binned to it (src/sweep_cache.cpp). Which tile a face is projected
+// for, and when a pixel composites, change no pixel: the image does not depend on the tiling.
+// Pixel lists stay sorted (new crossings are sorted and merged in), and segments whose scalar
+// stays where the attenuation is zero are skipped: they add exactly nothing.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
-#include <unordered_map>
 
-#include "tet_geometry.hpp"
+#include "sweep_cache.hpp"
 
 namespace metacell::render::detail {
 namespace {
@@ -37,8 +43,9 @@ Vec3 cross(const Vec3& a, const Vec3& b) {
 
 struct Crossing {
   double t, s;
-  std::uint32_t face;  // index into FaceBuffer::sharers_
+  std::uint32_t seam;  // seam registry index, or kNoSeam
   bool leaving;        // the ray leaves the face's projecting tet here
+  bool shared;         // a non-seam face two tets of its meta-cell hold (or the eye's own crossing)
   bool exit;           // leaving and the face unshared: set before each sort
   // At equal depth an exit goes last, so the gap after it is the one skipped.
   bool operator<(const Crossing& o) const {
@@ -50,35 +57,56 @@ struct Crossing {
 
 constexpr std::size_t kListCap = 64;  // VTK's ZSweep forces compositing beyond this
 
-struct Face {
-  std::array<Vec3, 3> p;
-  std::array<double, 3> s;
-  Vec3 outward;
-  double near;  // nearest vertex depth: when the sweep reaches it
-  std::uint32_t id;
-};
-
-using FaceKey = std::array<std::int64_t, 3>;
-struct FaceKeyHash {
-  std::size_t operator()(const FaceKey& k) const {
-    std::size_t h = 1469598103934665603ull;
-    for (auto v : k) h = (h ^ static_cast<std::size_t>(v)) * 1099511628211ull;
-    return h;
+// The scalar intervals where the attenuation is zero (between two zero control points, or beyond
+// an end point of zero). A segment whose scalar stays inside one adds exactly nothing (zero
+// opacity and zero emission), so neither the transfer function nor the kernel is evaluated.
+class ZeroOpacity {
+ public:
+  ZeroOpacity() = default;
+  explicit ZeroOpacity(const TransferFunction& tf) {
+    const auto& x = tf.opacity_x;
+    const auto& tau = tf.opacity;
+    if (x.empty()) return;
+    constexpr double kInf = std::numeric_limits<double>::infinity();
+    if (tau.front() == 0) add(-kInf, x.front());
+    for (std::size_t i = 0; i + 1 < x.size(); ++i)
+      if (tau[i] == 0 && tau[i + 1] == 0) add(x[i], x[i + 1]);
+    if (tau.back() == 0) add(x.back(), kInf);
   }
+  bool covers(double s0, double s1) const {
+    const double lo = std::min(s0, s1), hi = std::max(s0, s1);
+    for (const auto& [a, b] : intervals_)
+      if (lo >= a && hi <= b) return true;
+    return false;
+  }
+
+ private:
+  void add(double a, double b) {
+    if (!intervals_.empty() && intervals_.back().second == a) intervals_.back().second = b;
+    else intervals_.emplace_back(a, b);
+  }
+  std::vector<std::pair<double, double>> intervals_;
 };
 
+// Per-pixel state of the tile being swept; reused from tile to tile.
 class FaceBuffer {
  public:
-  FaceBuffer(const View& view, const Tile& tile) : view_(view), tile_(tile), width_(tile.x1 - tile.x0) {
-    sharers_.push_back(2);  // face 0: the eye's own crossings, never an exit
-    projected_.push_back(1);
+  void reset(const View& view, const Tile& tile, const TransferFunction& tf) {
+    zero_ = ZeroOpacity(tf);
+    tile_ = tile;
+    width_ = tile.x1 - tile.x0;
     const std::size_t n = static_cast<std::size_t>(width_) * static_cast<std::size_t>(tile.y1 - tile.y0);
     origin_.resize(n);
     direction_.resize(n);
     norm_.resize(n);
-    lists_.resize(n);
-    sums_.resize(n);
+    if (lists_.size() < n) lists_.resize(n);
+    for (std::size_t i = 0; i < n; ++i) lists_[i].clear();
+    sums_.assign(n, PixelSum{});
     done_.assign(n, 0);
+    sorted_epoch_.assign(n, 0);
+    sorted_count_.assign(n, 0);
+    cap_.assign(n, static_cast<std::uint32_t>(kListCap));
+    pixels_ = n;
     remaining_ = n;
     for (int y = tile.y0; y < tile.y1; ++y)
       for (int x = tile.x0; x < tile.x1; ++x) {
@@ -89,78 +117,87 @@ class FaceBuffer {
   }
   bool all_done() const { return remaining_ == 0; }
 
-  // Projects the faces of one meta-cell not projected before, in order of nearest vertex depth;
-  // returns the crossings added. When a pixel's list exceeds kListCap, the pixels composite what
-  // lies in front of the sweep (the current face's nearest depth, or the next meta-cell's if that
-  // is nearer): VTK's forced compositing, which bounds the lists without changing the result.
-  std::int64_t add_metacell(const format::MetaCell& m, const TransferFunction& tf, double cutoff, double next_event,
+  // Projects the faces of one meta-cell that reach the tile and that it projects, in order of
+  // nearest vertex depth; returns the crossings added. When a pixel's list exceeds its cap
+  // (kListCap, or twice the backlog left by the last forced pass), the pixels composite what lies in front of the sweep (the current face's nearest depth, or the
+  // next meta-cell's if that is nearer): VTK's forced compositing, which bounds the lists without
+  // changing the result.
+  std::int64_t add_metacell(const SweepScene& scene, const SweepMetaCell& m, std::size_t tile_index, double next_event,
                             std::int64_t& passes) {
     std::int64_t added = 0;
-    const std::vector<double>& scalar = m.fields.at(0);
-    faces_.clear();
-    for (std::size_t c = 0; c < m.cells.size(); ++c) {
-      std::array<Vec3, 4> p;
-      std::array<double, 4> s;
-      for (int k = 0; k < 4; ++k) {
-        p[k] = m.points.at(static_cast<std::size_t>(m.cells[c][k]));
-        s[k] = scalar.at(static_cast<std::size_t>(m.cells[c][k]));
-      }
-      const bool flat = zero_volume(p);  // its faces double its neighbours', normals arbitrary
-      for (int f = 0; f < 4; ++f) {
-        const int a = (f + 1) % 4, b = (f + 2) % 4, d = (f + 3) % 4;
-        FaceKey key{m.global_ids.at(static_cast<std::size_t>(m.cells[c][a])),
-                    m.global_ids.at(static_cast<std::size_t>(m.cells[c][b])),
-                    m.global_ids.at(static_cast<std::size_t>(m.cells[c][d]))};
-        std::sort(key.begin(), key.end());
-        const std::uint32_t id = face_id(key);
-        if (sharers_[id] < 2) ++sharers_[id];
-        if (flat || projected_[id]) continue;
-        projected_[id] = 1;
-        Vec3 outward = cross(sub(p[b], p[a]), sub(p[d], p[a]));
-        if (dot(outward, sub(p[f], p[a])) > 0) outward = {-outward[0], -outward[1], -outward[2]};
-        const double near = std::min({view_.depth(p[a]), view_.depth(p[b]), view_.depth(p[d])});
-        faces_.push_back({{p[a], p[b], p[d]}, {s[a], s[b], s[d]}, outward, near, id});
-      }
-      if (!flat) added += eye_inside(p, s);
-    }
-    std::sort(faces_.begin(), faces_.end(), [](const Face& x, const Face& y) { return x.near < y.near; });
-    for (const Face& face : faces_) {
+    if (m.reaches_eye)
+      for (std::size_t c = 0; c < m.cell.cells.size(); ++c)
+        if (!m.flat[c]) added += eye_inside(m, c);
+    const std::int32_t own_rank = scene.rank(m.id);
+    const std::uint32_t begin = m.bin_start[tile_index], end = m.bin_start[tile_index + 1];
+    const auto& seams = scene.seams();
+    for (std::uint32_t k = begin; k < end; ++k) {
+      const std::uint32_t f = m.bin_faces[k];
+      const std::uint32_t seam = m.face_seam[f];
+      if (seam != kNoSeam && !projects_seam(scene, seams[seam], m.id, own_rank)) continue;
       overflowing_.clear();
-      added += project_face(face);
-      for (const std::size_t i : overflowing_)
-        if (composite_pixel(i, tf, std::min(face.near, next_event), cutoff)) ++passes;
+      double near = 0;
+      added += project_face(m, f, near);
+      for (const std::size_t i : overflowing_) {
+        if (composite_pixel(i, scene, std::min(near, next_event))) ++passes;
+        cap_[i] = static_cast<std::uint32_t>(std::max(kListCap, 2 * lists_[i].size()));
+      }
     }
     return added;
   }
 
   // Composites, per pixel, the segments whose both ends lie in front of `front`.
-  bool composite_front(const TransferFunction& tf, double front, double cutoff) {
+  bool composite_front(const SweepScene& scene, double front) {
     bool any = false;
-    for (std::size_t i = 0; i < lists_.size(); ++i) any = composite_pixel(i, tf, front, cutoff) || any;
+    for (std::size_t i = 0; i < pixels_; ++i) any = composite_pixel(i, scene, front) || any;
     return any;
   }
 
-  bool composite_pixel(std::size_t i, const TransferFunction& tf, double front, double cutoff) {
+  bool composite_pixel(std::size_t i, const SweepScene& scene, double front) {
     auto& list = lists_[i];
     if (done_[i] || list.size() < 2) return false;
-    for (Crossing& c : list) c.exit = c.leaving && sharers_[c.face] < 2;
-    std::sort(list.begin(), list.end());
+    // The list is kept sorted: crossings pushed since the last pass are sorted and merged in.
+    // Exit flags change only when the registry learns a seam holder; then all are sorted again.
+    const std::uint64_t epoch = scene.seams().epoch();
+    const std::size_t sorted = sorted_epoch_[i] == epoch ? sorted_count_[i] : 0;
+    if (sorted < list.size()) {
+      const auto& seams = scene.seams();
+      for (auto c = list.begin() + static_cast<std::ptrdiff_t>(sorted); c != list.end(); ++c)
+        c->exit = c->leaving && !c->shared && (c->seam == kNoSeam || seams[c->seam].holders < 2);
+      const auto middle = list.begin() + static_cast<std::ptrdiff_t>(sorted);
+      std::sort(middle, list.end());
+      if (sorted > 0 && *middle < *(middle - 1)) {
+        merged_.resize(list.size());
+        std::merge(list.begin(), middle, middle, list.end(), merged_.begin());
+        std::copy(merged_.begin(), merged_.end(), list.begin());
+      }
+      sorted_epoch_[i] = epoch;
+      sorted_count_[i] = static_cast<std::uint32_t>(list.size());
+    }
+    if (!(list[1].t < front)) return false;
     const auto final_end = std::partition_point(list.begin(), list.end(), [&](const Crossing& c) { return c.t < front; });
     const std::size_t k = static_cast<std::size_t>(final_end - list.begin());
     if (k < 2) return false;
+    const TransferFunction& tf = scene.tf();
+    const double cutoff = scene.options().opacity_cutoff;
     bool finished = false;
     for (std::size_t j = 0; j + 1 < k && !finished; ++j) {
       if (sums_[i].alpha >= cutoff) finished = true;
-      else if (!list[j].exit)
+      else if (!list[j].exit && !zero_.covers(list[j].s, list[j + 1].s))  // invisible: adds exactly nothing
         sums_[i].add(integrate_segment(tf, list[j].s, list[j + 1].s, (list[j + 1].t - list[j].t) * norm_[i]));
     }
     if (finished || sums_[i].alpha >= cutoff) {
       done_[i] = 1;
       --remaining_;
-      list = {};
+      if (list.capacity() > 4 * kListCap) list = {};
+      list.clear();
     } else {
       list.erase(list.begin(), list.begin() + static_cast<std::ptrdiff_t>(k - 1));  // the last is the next start
     }
+    sorted_count_[i] = static_cast<std::uint32_t>(list.size());
+    // What is left cannot be composited yet: force again only once the list has doubled, so a
+    // long backlog costs amortised O(1) per crossing instead of a pass per crossing.
+    cap_[i] = static_cast<std::uint32_t>(std::max(kListCap, 2 * list.size()));
     return true;
   }
 
@@ -171,34 +208,49 @@ class FaceBuffer {
     return static_cast<std::size_t>(y - tile_.y0) * static_cast<std::size_t>(width_) + static_cast<std::size_t>(x - tile_.x0);
   }
 
-  // Pixel box of some points within the tile; false when empty. Points behind the eye: whole tile.
-  template <std::size_t N>
-  bool box(const std::array<Vec3, N>& pts, std::array<int, 4>& out) const {
+  // A seam face is projected by its holder of non-zero volume first in front-to-back order.
+  static bool projects_seam(const SweepScene& scene, const SeamState& state, std::int64_t self, std::int32_t own_rank) {
+    for (const std::int32_t other : state.nonflat)
+      if (other >= 0 && other != self && scene.rank(other) >= 0 && scene.rank(other) < own_rank) return false;
+    return true;
+  }
+
+  // Pixel box of some projected points within the tile; false when empty. Points behind the eye: whole tile.
+  bool box(std::initializer_list<const Vec3*> projected, std::array<int, 4>& out) const {
     double x0 = std::numeric_limits<double>::max(), y0 = x0, x1 = -x0, y1 = -x0;
-    for (const Vec3& v : pts) {
-      const Vec3 q = view_.project(v);
-      if (!(q[2] > 1e-12)) {
+    for (const Vec3* q : projected) {
+      if (!((*q)[2] > 1e-12)) {
         out = {tile_.x0, tile_.y0, tile_.x1 - 1, tile_.y1 - 1};
         return true;
       }
-      x0 = std::min(x0, q[0]);
-      x1 = std::max(x1, q[0]);
-      y0 = std::min(y0, q[1]);
-      y1 = std::max(y1, q[1]);
+      x0 = std::min(x0, (*q)[0]);
+      x1 = std::max(x1, (*q)[0]);
+      y0 = std::min(y0, (*q)[1]);
+      y1 = std::max(y1, (*q)[1]);
     }
-    out = {std::max(tile_.x0, static_cast<int>(std::max(-1e9, std::floor(x0 - 0.5) - 1))),
-           std::max(tile_.y0, static_cast<int>(std::max(-1e9, std::floor(y0 - 0.5) - 1))),
-           std::min(tile_.x1 - 1, static_cast<int>(std::min(1e9, std::ceil(x1 - 0.5) + 1))),
-           std::min(tile_.y1 - 1, static_cast<int>(std::min(1e9, std::ceil(y1 - 0.5) + 1)))};
+    const std::array<int, 4> px = covered_pixels(x0, y0, x1, y1);
+    out = {std::max(tile_.x0, px[0]), std::max(tile_.y0, px[1]), std::min(tile_.x1 - 1, px[2]), std::min(tile_.y1 - 1, px[3])};
     return out[0] <= out[2] && out[1] <= out[3];
   }
 
-  std::int64_t project_face(const Face& face) {
-    const Vec3 &a = face.p[0], &b = face.p[1], &c = face.p[2];
-    const double sa = face.s[0], sb = face.s[1], sc = face.s[2];
+  std::int64_t project_face(const SweepMetaCell& m, std::uint32_t face, double& near) {
+    const std::uint32_t tet_face = m.face_tet[face];
+    const auto& tet = m.cell.cells[tet_face >> 2];
+    const int f = static_cast<int>(tet_face & 3);
+    const auto vertex = [&](int k) { return static_cast<std::size_t>(tet[static_cast<std::size_t>(k)]); };
+    const std::size_t ia = vertex((f + 1) % 4), ib = vertex((f + 2) % 4), ic = vertex((f + 3) % 4);
+    const Vec3 &a = m.cell.points[ia], &b = m.cell.points[ib], &c = m.cell.points[ic];
+    const std::vector<double>& scalar = m.cell.fields[0];
+    const double sa = scalar[ia], sb = scalar[ib], sc = scalar[ic];
+    near = std::min({m.projected[ia][2], m.projected[ib][2], m.projected[ic][2]});
     std::array<int, 4> bb;
-    if (!box(face.p, bb)) return 0;
+    if (!box({&m.projected[ia], &m.projected[ib], &m.projected[ic]}, bb)) return 0;
+    Vec3 outward = cross(sub(b, a), sub(c, a));
+    if (dot(outward, sub(m.cell.points[vertex(f)], a)) > 0) outward = {-outward[0], -outward[1], -outward[2]};
+    const std::uint32_t seam = m.face_seam[face];
+    const bool shared = seam == kNoSeam && m.face_shared[face];
     const Vec3 e1 = sub(b, a), e2 = sub(c, a);
+    const double s_lo = std::min({sa, sb, sc}), s_hi = std::max({sa, sb, sc});
     std::int64_t added = 0;
     constexpr double kSlack = 1e-12;  // prefer a duplicate crossing on an edge to a missing one
     for (int y = bb[1]; y <= bb[3]; ++y)
@@ -218,21 +270,31 @@ class FaceBuffer {
         if (v < -kSlack || u + v > 1 + kSlack) continue;
         const double t = dot(e2, qv) / det;
         if (!(t > 0)) continue;
-        const double s = std::clamp((1 - u - v) * sa + u * sb + v * sc, std::min({sa, sb, sc}), std::max({sa, sb, sc}));
-        lists_[i].push_back({t, s, face.id, dot(face.outward, d) > 0, false});
-        if (lists_[i].size() > kListCap) overflowing_.push_back(i);
+        const double s = std::clamp((1 - u - v) * sa + u * sb + v * sc, s_lo, s_hi);
+        lists_[i].push_back({t, s, seam, dot(outward, d) > 0, shared, false});
+        if (lists_[i].size() > cap_[i]) overflowing_.push_back(i);
         ++added;
       }
     return added;
   }
 
   // Rays whose origin lies inside this tet start with a crossing at depth 0.
-  std::int64_t eye_inside(const std::array<Vec3, 4>& p, const std::array<double, 4>& s) {
+  std::int64_t eye_inside(const SweepMetaCell& m, std::size_t c) {
+    const auto& tet = m.cell.cells[c];
     bool reaches_eye = false;
-    for (const Vec3& v : p) reaches_eye = reaches_eye || !(view_.depth(v) > 1e-12);
+    for (int k = 0; k < 4; ++k) reaches_eye = reaches_eye || !(m.projected[static_cast<std::size_t>(tet[static_cast<std::size_t>(k)])][2] > 1e-12);
     if (!reaches_eye) return 0;
     std::array<int, 4> bb;
-    if (!box(p, bb)) return 0;
+    if (!box({&m.projected[static_cast<std::size_t>(tet[0])], &m.projected[static_cast<std::size_t>(tet[1])],
+              &m.projected[static_cast<std::size_t>(tet[2])], &m.projected[static_cast<std::size_t>(tet[3])]},
+             bb))
+      return 0;
+    std::array<Vec3, 4> p;
+    std::array<double, 4> s;
+    for (int k = 0; k < 4; ++k) {
+      p[static_cast<std::size_t>(k)] = m.cell.points[static_cast<std::size_t>(tet[static_cast<std::size_t>(k)])];
+      s[static_cast<std::size_t>(k)] = m.cell.fields[0][static_cast<std::size_t>(tet[static_cast<std::size_t>(k)])];
+    }
     std::int64_t added = 0;
     for (int y = bb[1]; y <= bb[3]; ++y)
       for (int x = bb[0]; x <= bb[2]; ++x) {
@@ -246,60 +308,54 @@ class FaceBuffer {
         const double l1 = dot(r, cross(e2, e3)) / det, l2 = dot(e1, cross(r, e3)) / det, l3 = dot(e1, cross(e2, r)) / det;
         const double l0 = 1 - l1 - l2 - l3;
         if (l0 < 0 || l1 < 0 || l2 < 0 || l3 < 0) continue;
-        lists_[i].push_back({0.0, l0 * s[0] + l1 * s[1] + l2 * s[2] + l3 * s[3], 0, false, false});
+        lists_[i].push_back({0.0, l0 * s[0] + l1 * s[1] + l2 * s[2] + l3 * s[3], kNoSeam, false, true, false});
         ++added;
       }
     return added;
   }
 
-  const View& view_;
   Tile tile_;
-  int width_;
+  int width_ = 0;
+  std::size_t pixels_ = 0, remaining_ = 0;
   std::vector<Vec3> origin_, direction_;
   std::vector<double> norm_;
   std::vector<std::vector<Crossing>> lists_;
   std::vector<PixelSum> sums_;
   std::vector<char> done_;
-  std::size_t remaining_ = 0;
-  // Every face met in the tile's meta-cells so far: how many tets hold it (capped at 2), and
-  // whether it has been projected (by its first tet of non-zero volume).
-  std::uint32_t face_id(const FaceKey& key) {
-    const auto [it, inserted] = ids_.try_emplace(key, static_cast<std::uint32_t>(sharers_.size()));
-    if (inserted) {
-      sharers_.push_back(0);
-      projected_.push_back(0);
-    }
-    return it->second;
-  }
-  std::unordered_map<FaceKey, std::uint32_t, FaceKeyHash> ids_;
-  std::vector<std::uint8_t> sharers_, projected_;
-  std::vector<Face> faces_;
+  // Per pixel: how many leading crossings are sorted, under which registry epoch; the list length
+  // that forces compositing.
+  std::vector<std::uint64_t> sorted_epoch_;
+  std::vector<std::uint32_t> sorted_count_, cap_;
+  std::vector<Crossing> merged_;
   std::vector<std::size_t> overflowing_;
+  ZeroOpacity zero_;
 };
 
 }  // namespace
 
-void sweep_faces(format::ContainerReader& reader, std::size_t field, const TransferFunction& tf, const View& view,
-                 const Tile& tile, const RenderOptions& options, const std::vector<SweepEvent>& events, Image& image,
-                 TileStats& stats) {
-  FaceBuffer buffer(view, tile);
+void sweep_faces(SweepScene& scene, std::size_t tile_index, Image& image, TileStats& stats) {
+  const Tile tile = scene.grid().tile(tile_index);
+  if (tile.x1 <= tile.x0 || tile.y1 <= tile.y0) return;
+  const std::vector<SweepEvent> events = scene.candidates(tile, stats);
+  thread_local FaceBuffer buffer;
+  buffer.reset(scene.view(), tile, scene.tf());
   for (std::size_t k = 0; k < events.size(); ++k) {
     const SweepEvent& e = events[k];
     const double next_event = k + 1 < events.size() ? events[k + 1].near_depth : std::numeric_limits<double>::infinity();
     auto start = Clock::now();
-    if (buffer.composite_front(tf, e.near_depth, options.opacity_cutoff)) ++stats.compositing_passes;
+    if (buffer.composite_front(scene, e.near_depth)) ++stats.compositing_passes;
     stats.seconds_composite += seconds_since(start);
     if (buffer.all_done()) {
       stats.terminated_early = true;
       break;
     }
-    const format::MetaCell metacell = detail::read_counted(reader, e.id, field, stats);
+    const SweepMetaCell& metacell = scene.get(e.id, stats);
     start = Clock::now();
-    stats.fragments += buffer.add_metacell(metacell, tf, options.opacity_cutoff, next_event, stats.compositing_passes);
+    stats.fragments += buffer.add_metacell(scene, metacell, tile_index, next_event, stats.compositing_passes);
     stats.seconds_project += seconds_since(start);
   }
   const auto start = Clock::now();
-  if (buffer.composite_front(tf, std::numeric_limits<double>::infinity(), options.opacity_cutoff)) ++stats.compositing_passes;
+  if (buffer.composite_front(scene, std::numeric_limits<double>::infinity())) ++stats.compositing_passes;
   stats.seconds_composite += seconds_since(start);
   buffer.store(image);
 }

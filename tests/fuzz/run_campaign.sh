@@ -3,6 +3,8 @@
 # prints one line per target: executions, executions/s, libFuzzer's final corpus (units/size after
 # its reduction) and the corpus folder (files/bytes, every unit ever added), result.
 # Usage: tests/fuzz/run_campaign.sh BUILD_DIR SECONDS [TARGET...]   (targets default to all)
+# FUZZ_TIMEOUT=S (default 10) is the seconds one input may take before it counts as a hang: raise
+# it on a loaded machine, where a niced process can stall for longer than 10 s between inputs.
 # Corpora persist in BUILD_DIR/tests/fuzz/campaign/<target> (seeded from the generated seeds), so a
 # second campaign continues from the first; findings land in BUILD_DIR/tests/fuzz/artifacts.
 set -uo pipefail
@@ -21,7 +23,7 @@ for t in "${targets[@]}"; do
   mkdir -p "$corpus"
   log="$fuzz/campaign/$t.log"
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 LSAN_OPTIONS=suppressions="$here/../lsan.supp":print_suppressions=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-    nice -n 19 "$fuzz/fuzz_$t" -max_total_time="$seconds" -rss_limit_mb=2048 -timeout=10 -print_final_stats=1 \
+    nice -n 19 "$fuzz/fuzz_$t" -max_total_time="$seconds" -rss_limit_mb=2048 -timeout="${FUZZ_TIMEOUT:-10}" -print_final_stats=1 \
     -artifact_prefix="$fuzz/artifacts/$t-" "$corpus" "$fuzz/seeds/$t" >"$log" 2>&1
   rc=$?
   runs=$(awk '/stat::number_of_executed_units:/ {print $2}' "$log")

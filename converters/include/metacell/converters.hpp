@@ -168,11 +168,16 @@ void refine_once_streamed(TetMesh& vertices, const TetSource& source, const TetS
 // TetMesh::points_need_float64; see convert.cpp).
 bool points_need_float64(const std::vector<std::array<double, 3>>& points, const TetSource& tets);
 
-// convert() for inputs a streaming reader handles — today a one-piece .vtu whose cells are all
-// tetrahedra, with no cell field requested: its tets go to `sink` as they are read, converted like
-// convert() does (coincident points merged, collapsed tets removed, inverted ones re-oriented).
-// Returns the points and fields (no tets; points no tet uses may remain). std::nullopt when the
-// input needs convert(). The report's points_final and precision are left to the caller.
+// convert() for inputs a streaming reader handles — Plot3D, VTK legacy, Gmsh, TetGen and a one-piece
+// .vtu whose cells are all tetrahedra — with no cell field requested: the points and fields are read
+// into memory, the cells from the file in chunks (structured blocks k-layer by k-layer), and their
+// tets go to `sink` in batches, converted like convert() does (same split, coincident points merged,
+// collapsed tets removed, inverted ones re-oriented): once the points no tet uses are dropped, the
+// same tets in the same order and the same report counts as convert(). Returns the points and
+// fields (no tets; points no tet uses may remain). std::nullopt when the input needs convert()
+// (other formats, a cell field to average, a layout that does not stream). Bad input throws
+// convert()'s InputError, possibly after some batches went to the sink. The report's precision
+// is left to the caller (points_final counts the points the tets use).
 std::optional<TetMesh> convert_streamed(const std::vector<std::filesystem::path>& inputs, const ConvertOptions& options,
                                         ConversionReport& report, const TetSink& sink);
 

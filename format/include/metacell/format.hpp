@@ -20,7 +20,7 @@
 namespace metacell::format {
 
 inline constexpr int kVersionMajor = 1;
-inline constexpr int kVersionMinor = 0;
+inline constexpr int kVersionMinor = 1;
 
 // Any problem with a container: the message names the file and the object or invariant.
 class FormatError : public std::runtime_error {
@@ -217,5 +217,9 @@ StorageSummary storage_summary(const std::filesystem::path& path);
 
 // Registers the zstd filter (id 32015) with the HDF5 library of this process. Idempotent.
 void register_zstd_filter();
+
+// Tells the C allocator to keep freed memory for reuse (see allocator.cpp): drivers that read
+// meta-cell after meta-cell call it once at start.
+void reuse_freed_memory();
 
 }  // namespace metacell::format

@@ -9,6 +9,7 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -129,6 +130,9 @@ class View {
 struct Image {
   int width = 0, height = 0;
   std::vector<float> rgba;
+  // The view pixel rgba[0] stands for: a worker renders a tile into an image of just the tile's
+  // size, so its memory is bounded by the tile, not by the whole picture.
+  int x0 = 0, y0 = 0;
 };
 
 // Over the background, 8-bit RGB (or RGBA unpremultiplied when `with_alpha`); via a temp file + rename.
@@ -157,6 +161,9 @@ struct RenderOptions {
   // false: read meta-cells even when their scalar interval maps to zero attenuation (to check that
   // leaving them out changes nothing).
   bool skip_invisible = true;
+  // A TileRenderer keeps read meta-cells (faces, and per view their projection binned into tiles)
+  // up to about this many bytes, so tiles and views sharing a meta-cell read and project it once.
+  std::size_t cache_bytes = std::size_t{128} << 20;
 };
 
 struct Tile {
@@ -167,13 +174,35 @@ std::vector<Tile> make_tiles(int width, int height, int tiles_x, int tiles_y);
 struct TileStats {
   std::int64_t metacells_overlapping = 0;
   std::int64_t metacells_invisible = 0;  // skipped without reading: zero opacity over their range
-  std::int64_t metacells_read = 0;
-  std::int64_t bytes_read = 0;
+  std::int64_t metacells_read = 0;    // swept by the tile (from the file or kept from before)
+  std::int64_t metacells_loaded = 0;  // of those, read from the file for this tile
+  std::int64_t bytes_read = 0;        // from the file
   std::int64_t fragments = 0;  // ray segments through tets
   std::int64_t compositing_passes = 0;
   bool terminated_early = false;
   double seconds_read = 0, seconds_project = 0, seconds_composite = 0;
   void add(const TileStats& other);
+};
+
+// Renders tiles of one view after another, keeping what tiles and views share (a worker's state).
+// Tiles are those of make_tiles(view size, options.tiles_x, options.tiles_y), by index.
+class TileRenderer {
+ public:
+  TileRenderer(format::ContainerReader& reader, std::size_t field, const TransferFunction& tf, const RenderOptions& options);
+  ~TileRenderer();
+  TileRenderer(const TileRenderer&) = delete;
+  TileRenderer& operator=(const TileRenderer&) = delete;
+  void set_view(const View& view);
+  // A view with `only` as its single tile (index 0).
+  void set_view(const View& view, const Tile& only);
+  std::size_t tile_count() const;
+  Tile tile(std::size_t index) const;
+  // Renders the tile into `image` (which must have the view's size).
+  void render(std::size_t index, Image& image, TileStats& stats);
+
+ private:
+  struct State;
+  std::unique_ptr<State> state_;
 };
 
 // Renders one tile into `image` (which must have the view's size). The meta-cells overlapping the

@@ -1,0 +1,162 @@
+// sweep_cache.hpp — what the face sweep keeps of meta-cells between tiles and views (internal).
+//
+// Projecting every face of every meta-cell overlapping a tile, once per tile, made the tile count
+// the cost (each face hashed and projected again for every tile its meta-cell touches). Instead a
+// worker keeps, within a byte budget: per meta-cell its distinct faces (deduplicated once, when it
+// is read), and per view its projected points and its faces binned into the tiles they cover, in
+// order of nearest depth. A tile then visits only the faces that reach it.
+//
+// Faces that may lie on a meta-cell's seam (held by one tet of it, or by a zero-volume tet) go
+// into a registry keyed by global vertex ids, counting their holders over the
+// meta-cells read so far. A crossing on such a face asks the registry when it is composited: by
+// then every meta-cell holding the face has been read (its nearest depth lies in front of the
+// crossing), so the answer is the one the tile's own meta-cells give. The seam face is projected
+// by its holder first in the view's front-to-back order, as a single tile's sweep would.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <list>
+#include <memory>
+#include <optional>
+#include <unordered_map>
+#include <vector>
+
+#include "tet_geometry.hpp"
+
+namespace metacell::render::detail {
+
+constexpr std::uint32_t kNoSeam = 0xffffffffu;
+
+// The pixels whose centres (x + 0.5, y + 0.5) lie in the projected box [x0, x1] x [y0, y1] widened
+// by kPixelMargin: a ray that hits a triangle passes through its projection, and the margin (far
+// above the rounding of the projection and the crossing test's slack) keeps edge hits.
+constexpr double kPixelMargin = 1.0 / 64;
+std::array<int, 4> covered_pixels(double x0, double y0, double x1, double y1);
+
+// Tile (i, j) covers pixels [xs[i], xs[i+1]) x [ys[j], ys[j+1]); its index is j * columns + i.
+struct TileGrid {
+  std::vector<int> xs, ys;
+  std::vector<int> column_of_x, row_of_y;  // indexed by x - xs.front(), y - ys.front()
+  int columns() const { return static_cast<int>(xs.size()) - 1; }
+  int rows() const { return static_cast<int>(ys.size()) - 1; }
+  std::size_t count() const { return static_cast<std::size_t>(columns()) * static_cast<std::size_t>(rows()); }
+  Tile tile(std::size_t index) const;
+};
+// The layout of make_tiles(width, height, tiles_x, tiles_y).
+TileGrid uniform_grid(int width, int height, int tiles_x, int tiles_y);
+// One tile alone.
+TileGrid single_tile_grid(const Tile& tile);
+
+using FaceKey = std::array<std::int64_t, 3>;  // sorted global vertex ids
+struct FaceKeyHash {
+  std::size_t operator()(const FaceKey& k) const {
+    std::size_t h = 1469598103934665603ull;
+    for (auto v : k) h = (h ^ static_cast<std::size_t>(v)) * 1099511628211ull;
+    return h;
+  }
+};
+
+// Holders of one seam face over the meta-cells read so far this run.
+struct SeamState {
+  std::uint8_t holders = 0;                 // tets holding it, capped at 2
+  std::array<std::int32_t, 2> nonflat{-1, -1};  // meta-cells holding it with a tet of non-zero volume
+};
+
+class SeamRegistry {
+ public:
+  std::uint32_t index(const FaceKey& key);
+  SeamState& operator[](std::uint32_t i) { return states_[i]; }
+  // Changes whenever a holder is added (exit flags may change then).
+  std::uint64_t epoch() const { return epoch_; }
+  void touch() { ++epoch_; }
+  const SeamState& operator[](std::uint32_t i) const { return states_[i]; }
+  std::size_t bytes() const { return states_.capacity() * sizeof(SeamState) + index_.size() * 64; }
+
+ private:
+  std::unordered_map<FaceKey, std::uint32_t, FaceKeyHash> index_;
+  std::vector<SeamState> states_;
+  std::uint64_t epoch_ = 0;
+};
+
+// One meta-cell as the face sweep needs it.
+struct SweepMetaCell {
+  std::int64_t id = -1;
+  format::MetaCell cell;             // fields[0] is the rendered scalar
+  std::vector<std::uint8_t> flat;    // per tet: zero volume (never projected, still a holder)
+  // Distinct faces with a tet of non-zero volume: (tet << 2) | f of the first such tet (f = the
+  // vertex opposite the face), the seam registry index or kNoSeam, and for non-seam faces whether
+  // two tets here hold it.
+  std::vector<std::uint32_t> face_tet, face_seam;
+  std::vector<std::uint8_t> face_shared;
+  // Per view (view_serial): every point projected, whether some point reaches the eye plane, and
+  // the faces per grid tile (CSR), each tile's faces in order of nearest depth.
+  std::uint64_t view_serial = 0;
+  std::vector<Vec3> projected;
+  bool reaches_eye = false;
+  std::vector<std::uint32_t> bin_start, bin_faces;
+
+  std::size_t bytes() const;
+};
+
+// Builds the faces of a freshly read meta-cell; `first_read` adds its holders to the registry
+// (a meta-cell read again after eviction must not count twice).
+void build_faces(SweepMetaCell& m, SeamRegistry& seams, bool first_read);
+// Projects the points and bins the faces for a view.
+void project_for_view(SweepMetaCell& m, const View& view, const TileGrid& grid, std::uint64_t serial);
+
+// A meta-cell's box as seen by the view: conservative overlap with tiles and its nearest depth.
+struct ProjectedBox {
+  double x0, y0, x1, y1, near_depth;
+  bool behind_eye;
+  bool overlaps(const Tile& tile) const {
+    return behind_eye || (x1 + 1 >= tile.x0 && x0 - 1 <= tile.x1 && y1 + 1 >= tile.y0 && y0 - 1 <= tile.y1);
+  }
+};
+ProjectedBox project_box(const format::Bounds& b, const View& view);
+
+// Everything a worker keeps between tiles: the meta-cells (LRU within a byte budget), the seam
+// registry, and the current view's meta-cell boxes and front-to-back ranks.
+class SweepScene {
+ public:
+  SweepScene(format::ContainerReader& reader, std::size_t field, const TransferFunction& tf, const RenderOptions& options);
+  void begin_view(const View& view, TileGrid grid);
+  const View& view() const { return *view_; }
+  const TileGrid& grid() const { return grid_; }
+  const TransferFunction& tf() const { return tf_; }
+  const RenderOptions& options() const { return options_; }
+  // The visible meta-cells overlapping the tile, by nearest depth (then id); counts into stats.
+  std::vector<SweepEvent> candidates(const Tile& tile, TileStats& stats) const;
+  // The meta-cell ready for this view, read from the file only if not kept.
+  const SweepMetaCell& get(std::int64_t id, TileStats& stats);
+  // Front-to-back position of a meta-cell in the current view (visible ones only).
+  std::int32_t rank(std::int64_t id) const { return rank_[static_cast<std::size_t>(id)]; }
+  const SeamRegistry& seams() const { return seams_; }
+  // Read and built at most once per worker; the tet-clipping path reads through this.
+  format::ContainerReader& reader() { return reader_; }
+  std::size_t field() const { return field_; }
+
+ private:
+  void evict_to_fit();
+
+  format::ContainerReader& reader_;
+  std::size_t field_;
+  const TransferFunction& tf_;
+  RenderOptions options_;
+  std::optional<View> view_;
+  TileGrid grid_;
+  std::uint64_t serial_ = 0;
+  std::vector<ProjectedBox> boxes_;
+  std::vector<std::uint8_t> visible_;
+  std::vector<std::int32_t> rank_;
+  std::vector<std::uint8_t> registered_;
+  SeamRegistry seams_;
+  std::list<std::unique_ptr<SweepMetaCell>> kept_;  // most recently used first
+  std::unordered_map<std::int64_t, std::list<std::unique_ptr<SweepMetaCell>>::iterator> where_;
+  std::size_t kept_bytes_ = 0;
+};
+
+// The face sweep of one tile over the scene (src/zsweep_faces.cpp).
+void sweep_faces(SweepScene& scene, std::size_t tile_index, Image& image, TileStats& stats);
+
+}  // namespace metacell::render::detail
