@@ -1,7 +1,9 @@
 """Every dataset in ../shared/data through `metacell ingest`: the container passes `metacell verify` and
 VTK 9.1 reads the same counts. cow.obj intersects itself: as it is it fails with a clear message naming
 the repair, with `--surface-repair wrap` its alpha wrap ingests. blow.vtk holds only 2-D cells (three
-open sheets, no closed surface): it fails with a clear message. Failures exit 1 and leave no file; bad
+open sheets of blow-moulded plastic): as it is it fails with a clear message naming the skipped
+cells and the shell option; with `--shell-thickness thickness0` (its own thickness field) it ingests
+as a solid. Failures exit 1 and leave no file; bad
 copies of the real files (truncated, corrupted) fail the same way. Piped (not a terminal), stderr
 carries no progress bar: nothing at all on success, only the error line on failure."""
 import glob
@@ -22,9 +24,10 @@ GOOD = {
     "disk_out_ref": (["disk_out_ref.ex2"], [], None),
     "Vase": (["Vase.stl"], [], None),
     "cow_wrap": (["cow.obj"], ["--surface-repair", "wrap"], None),
+    "blow_shell": (["blow.vtk"], ["--shell-thickness", "thickness0", "--field", "thickness9"], None),
 }
 BAD = {
-    "blow": (["blow.vtk"], ["no 3-D cells"]),
+    "blow": (["blow.vtk"], ["no 3-D cells", "928 triangle", "--shell-thickness"]),
     "cow": (["cow.obj"], ["intersects itself", "--surface-repair wrap"]),
 }
 
@@ -61,6 +64,10 @@ def main():
             if "--surface-repair" in extra:
                 c.check(report["reader"] == "surface-obj+alpha-wrap+tetgen", f"{name}: reader {report['reader']}")
                 c.check(any(n.startswith("alpha wrap (CGAL)") for n in report["notes"]), f"{name}: the wrap is reported")
+            if "--shell-thickness" in extra:
+                c.check(any(n.startswith("shells extruded by --shell-thickness thickness0: 1057 faces became 928 wedges and "
+                                         "129 hexahedra") for n in report["notes"]), f"{name}: the extrusion is reported")
+                c.check(not report.get("cells_skipped_by_type"), f"{name}: no cell skipped: {report.get('cells_skipped_by_type')}")
             verify = metacell("verify", out, check=False)
             c.check(verify.returncode == 0 and "OK" in verify.stdout, f"{name} passes verify: {verify.stderr}")
             summary = info(out)

@@ -30,6 +30,9 @@ void add_ingest(CLI::App& app, int& exit_code) {
   cmd->add_option("--timestep", opt->convert.timestep, "Exodus time step (-1 = last)");
   cmd->add_option("--tetgen-quality", opt->convert.tetgen_quality, "TetGen radius-edge bound (0 = off)");
   cmd->add_option("--tetgen-max-volume", opt->convert.tetgen_max_volume, "TetGen maximum tet volume (0 = off)");
+  cmd->add_option("--shell-thickness", opt->convert.shell_thickness,
+                  "make a mesh of 2-D cells (a shell) solid: offset it half this thickness to each side, a point field "
+                  "(e.g. thickness0) or a length");
   cmd->add_option("--surface-repair", opt->convert.surface_repair,
                   "none | wrap: mesh a CGAL alpha wrap of an open or self-intersecting surface (default none: refuse it)")
       ->check(CLI::IsMember({"none", "wrap"}));

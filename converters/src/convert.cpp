@@ -8,6 +8,7 @@
 #include <set>
 
 #include "pipeline.hpp"
+#include "reader_support.hpp"
 #include "readers.hpp"
 
 namespace metacell {
@@ -236,13 +237,14 @@ TetMesh convert(const std::vector<std::filesystem::path>& inputs, const ConvertO
   CellMesh cells = read_cells(inputs, options, report);
   const std::filesystem::path& file = inputs.front();
   detail::report_progress(options, 0.4);
+  if (!options.shell_thickness.empty()) cells = detail::extrude_shells(cells, options.shell_thickness, file, report);
   detail::select_fields(cells, options.fields, file);
 
   std::vector<std::int64_t> source;
   std::vector<bool> keeps_sign;  // which tets come from tangled cells; orientation below fixes them all
   TetMesh mesh = detail::tetrahedralize_cells(cells, report, source, keeps_sign);
   if (mesh.tets.empty())
-    throw InputError(file, "", "no 3-D cells to convert (" + std::to_string(report.cells_in) + " cells read, all skipped or blanked)");
+    throw InputError(file, "", detail::io::no_3d_cells_message(report));
   detail::report_progress(options, 0.6);
   merge_coincident_points(mesh, report);
   // Cell fields become point fields once the points are final, so a merged point averages over

@@ -5,6 +5,7 @@
 #include <algorithm>
 
 #include "pipeline.hpp"
+#include "reader_support.hpp"
 #include "readers.hpp"
 
 namespace metacell {
@@ -125,7 +126,7 @@ TetMesh convert_cells_streamed(StreamedCells& streamed, const std::filesystem::p
     progress(hexahedra);
   });
   if (report.tets_out == 0)
-    throw InputError(file, "", "no 3-D cells to convert (" + std::to_string(report.cells_in) + " cells read, all skipped or blanked)");
+    throw InputError(file, "", detail::io::no_3d_cells_message(report));
 
   const std::vector<std::int64_t>& representative = forwarder.representatives();
   for (std::size_t p = 0; p < representative.size(); ++p)
@@ -194,6 +195,7 @@ std::optional<TetMesh> convert_vtu_streamed(const std::filesystem::path& file, c
 std::optional<TetMesh> convert_streamed(const std::vector<std::filesystem::path>& inputs, const ConvertOptions& options,
                                         ConversionReport& report, const TetSink& sink) {
   if (inputs.empty() || inputs[0].string().starts_with("synthetic:")) return std::nullopt;
+  if (!options.shell_thickness.empty()) return std::nullopt;  // extruding shells needs the faces' neighbours
   for (const auto& file : inputs) detail::require_readable(file);
   if (inputs.size() == 1 && detail::lower_extension(inputs[0]) == ".vtu") return detail::convert_vtu_streamed(inputs[0], options, report, sink);
   ConversionReport probe;

@@ -67,6 +67,11 @@ class CoincidentPoints {
   std::map<std::array<double, 3>, std::int64_t> appended_;  // first appended point at each place
 };
 
+// A mesh of 2-D cells made solid: triangles become wedges, quads hexahedra, offset by half the
+// thickness (a point field's name, or a length) to each side of the sheet (extrude_shells.cpp).
+CellMesh extrude_shells(const CellMesh& cells, const std::string& thickness, const std::filesystem::path& file,
+                        ConversionReport& report);
+
 // convert()'s front-door helpers, shared with convert_streamed().
 std::string lower_extension(const std::filesystem::path& file);
 void require_readable(const std::filesystem::path& file);

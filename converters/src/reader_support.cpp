@@ -184,6 +184,21 @@ int cell_node_count(std::uint8_t vtk_type) {
   return info ? info->nodes : 0;
 }
 
+std::string no_3d_cells_message(const ConversionReport& report) {
+  std::string skipped;
+  bool two_dimensional = false;
+  for (const auto& [name, count] : report.cells_skipped_by_type) {
+    skipped += (skipped.empty() ? "" : ", ") + std::to_string(count) + " " + name;
+    for (const CellTypeInfo& info : kCellTypes)
+      if (info.dimension == 2 && name == info.name) two_dimensional = true;
+  }
+  std::string message = "no 3-D cells to convert (" + std::to_string(report.cells_in) + " cells read, all skipped or blanked";
+  if (!skipped.empty()) message += "; skipped: " + skipped;
+  message += ")";
+  if (two_dimensional) message += "; a shell of 2-D cells can be made solid with --shell-thickness FIELD|LENGTH";
+  return message;
+}
+
 std::string cell_type_name(std::uint8_t vtk_type) {
   const CellTypeInfo* info = find_type(vtk_type);
   return info ? info->name : "vtk_type_" + std::to_string(vtk_type);

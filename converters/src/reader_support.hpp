@@ -102,6 +102,8 @@ int cell_dimension(std::uint8_t vtk_type);
 // Nodes a cell of this type has; 0 for variable-size types (poly-vertex, polygon, ...).
 int cell_node_count(std::uint8_t vtk_type);
 std::string cell_type_name(std::uint8_t vtk_type);
+// "no 3-D cells to convert (...)" with the skipped types, and the shell option when they are 2-D.
+std::string no_3d_cells_message(const ConversionReport& report);
 
 void append_cell(CellMesh& mesh, std::uint8_t vtk_type, std::span<const std::int64_t> nodes);
 

@@ -131,6 +131,10 @@ struct ConvertOptions {
   std::string surface_repair = "none";
   double wrap_alpha = 0.01;
   double wrap_offset = 0.001;
+  // Shells: a mesh of 2-D cells (triangles, quads, polygons) is made solid by offsetting the sheet
+  // half this thickness to each side along the point normals: a point field's name (e.g. a
+  // thickness the simulation computed) or a length. Empty = 2-D cells are skipped as usual.
+  std::string shell_thickness;
   std::function<void(double)> progress;  // fraction done, for progress bars; may be empty
 };
 
