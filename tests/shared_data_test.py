@@ -83,6 +83,13 @@ def main():
                         f"{name}: VTK range equals metacell info")
             c.check(report["metacells"] == summary["metacells"], f"{name}: report and container agree")
 
+        # A surface offers no stored field: `fields` says what --field takes without meshing it,
+        # so even the self-intersecting cow lists them.
+        for surface in ("cow.obj", "Vase.stl"):
+            proc = metacell("fields", os.path.join(SHARED, surface), check=False)
+            c.check(proc.returncode == 0 and proc.stdout.startswith("distance\tderived\n") and "expression" in proc.stdout,
+                    f"fields {surface}: {proc.returncode} {proc.stdout!r} {proc.stderr[-300:]}")
+
         for name, (files, fragments) in BAD.items():
             folder = os.path.join(tmp, "bad-" + name)
             os.makedirs(folder)

@@ -10,6 +10,7 @@
 #include "pipeline.hpp"
 #include "reader_support.hpp"
 #include "readers.hpp"
+#include "surface_readers.hpp"
 
 namespace metacell {
 namespace detail {
@@ -221,6 +222,13 @@ CellMesh read_cells(const std::vector<std::filesystem::path>& inputs, const Conv
 }
 
 std::vector<FieldDescription> list_fields(const std::vector<std::filesystem::path>& inputs, const ConvertOptions& options) {
+  // A surface has no stored fields: its scalar is made when it is meshed. Reading it (not meshing
+  // it) is enough to say so, and to report a damaged file.
+  if (inputs.size() == 1 && detail::one_of(detail::lower_extension(inputs[0]), {".stl", ".obj", ".ply", ".off", ".poly"})) {
+    detail::require_readable(inputs[0]);
+    (void)detail::read_surface(inputs[0]);
+    return {{"distance", "derived", 1}, {"<an expression in x, y, z, e.g. \"x*x+y*y\">", "expression", 1}};
+  }
   ConversionReport report;
   const CellMesh cells = read_cells(inputs, options, report);
   const bool plot3d = report.reader == "plot3d";
