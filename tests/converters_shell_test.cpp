@@ -56,20 +56,12 @@ fs::path write_sheet(const std::string& name) {
   return path;
 }
 
-double total_volume(const metacell::TetMesh& mesh) {
-  double sum = 0;
-  for (const auto& t : mesh.tets)
-    sum += metacell::signed_volume6(mesh.points[static_cast<std::size_t>(t[0])], mesh.points[static_cast<std::size_t>(t[1])],
-                                    mesh.points[static_cast<std::size_t>(t[2])], mesh.points[static_cast<std::size_t>(t[3])]) / 6;
-  return sum;
-}
-
 TEST(Shell, FlatSheetBecomesASlabOfItsThickness) {
   metacell::ConvertOptions options;
   options.shell_thickness = "0.25";
   metacell::ConversionReport report;
   const metacell::TetMesh mesh = metacell::convert({write_sheet("sheet.vtk")}, options, report);
-  EXPECT_NEAR(total_volume(mesh), 6 * 0.25, 1e-12) << "area 6 times thickness";
+  EXPECT_NEAR(metacell::testing::tets_volume(mesh), 6 * 0.25, 1e-12) << "area 6 times thickness";
   EXPECT_EQ(report.inverted_tets, 0) << "faces re-oriented before extrusion: every prism is positive";
   EXPECT_EQ(report.nonstarshaped_cells, 0);
   EXPECT_TRUE(report.cells_skipped_by_type.empty());

@@ -77,13 +77,7 @@ double cells_volume(const CellMesh& mesh) {
   return total;
 }
 
-double tets_volume(const metacell::TetMesh& mesh) {
-  double total = 0;
-  for (const auto& t : mesh.tets)
-    total += metacell::signed_volume6(mesh.points[static_cast<std::size_t>(t[0])], mesh.points[static_cast<std::size_t>(t[1])],
-                                      mesh.points[static_cast<std::size_t>(t[2])], mesh.points[static_cast<std::size_t>(t[3])]) / 6.0;
-  return total;
-}
+using metacell::testing::tets_volume;
 
 const metacell::PointField* find_field(const CellMesh& mesh, const std::string& name) {
   for (const auto& f : mesh.point_fields)

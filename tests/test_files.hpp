@@ -16,6 +16,15 @@
 
 namespace metacell::testing {
 
+// Total signed volume of a tet mesh (positive when every tet is positively oriented).
+inline double tets_volume(const TetMesh& mesh) {
+  double total = 0;
+  for (const auto& t : mesh.tets)
+    total += signed_volume6(mesh.points[static_cast<std::size_t>(t[0])], mesh.points[static_cast<std::size_t>(t[1])],
+                            mesh.points[static_cast<std::size_t>(t[2])], mesh.points[static_cast<std::size_t>(t[3])]) / 6.0;
+  return total;
+}
+
 inline std::filesystem::path scratch_dir(const std::string& program) {
   const std::filesystem::path dir = std::filesystem::path(METACELL_BINARY_DIR) / "test-scratch" / program;
   std::filesystem::create_directories(dir);
