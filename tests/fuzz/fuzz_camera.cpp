@@ -33,14 +33,6 @@ void exercise(const metacell::render::Camera& camera) {
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace metacell::fuzz;
   const auto file = write_input("camera.json", as_text(data, size));
-  try {
-    exercise(metacell::render::load_camera(file));
-  } catch (const metacell::render::RenderError&) {
-  } catch (const std::exception& e) {
-    if (strict()) {
-      std::fprintf(stderr, "not a RenderError: %s\n", e.what());
-      std::abort();
-    }
-  }
+  refused_as<metacell::render::RenderError>("RenderError", [&] { exercise(metacell::render::load_camera(file)); });
   return 0;
 }

@@ -26,24 +26,10 @@ void exercise(metacell::format::ContainerReader& reader) {
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace metacell::fuzz;
   const auto file = write_input("container.hdf", as_text(data, size));
-  try {
+  refused_as<metacell::format::FormatError>("FormatError", [&] {
     metacell::format::ContainerReader reader(file);
     exercise(reader);
-  } catch (const metacell::format::FormatError&) {
-  } catch (const std::exception& e) {
-    if (strict()) {
-      std::fprintf(stderr, "not a FormatError: %s\n", e.what());
-      std::abort();
-    }
-  }
-  try {
-    (void)metacell::format::verify(file);
-  } catch (const metacell::format::FormatError&) {
-  } catch (const std::exception& e) {
-    if (strict()) {
-      std::fprintf(stderr, "verify: not a FormatError: %s\n", e.what());
-      std::abort();
-    }
-  }
+  });
+  refused_as<metacell::format::FormatError>("FormatError (verify)", [&] { (void)metacell::format::verify(file); });
   return 0;
 }

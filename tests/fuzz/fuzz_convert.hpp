@@ -16,17 +16,11 @@
 #include <optional>
 #include <vector>
 
+#include "fuzz_support.hpp"
 #include "metacell/converters.hpp"
 
 namespace metacell::fuzz {
 
-inline bool strict() {
-  static const bool on = [] {
-    const char* v = std::getenv("METACELL_FUZZ_STRICT");
-    return v && *v == '1';
-  }();
-  return on;
-}
 
 [[noreturn]] inline void finding(const char* what, long long a, long long b, const char* entry) {
   std::fprintf(stderr, "%s returned %s %lld of %lld\n", entry, what, a, b);
@@ -62,7 +56,7 @@ inline void check_mesh(const TetMesh& mesh, const TetIndexRange& range, const ch
 // As `metacell ingest` does: convert_streamed() first (the tets go to a sink, checked against the
 // points it returns), convert() when it declines the input. Which readers stream is not assumed.
 inline void convert_quietly(const std::vector<std::filesystem::path>& inputs, const ConvertOptions& options = {}) {
-  try {
+  refused_as<InputError>("InputError", [&] {
     ConversionReport report;
     TetIndexRange streamed_tets;
     const std::optional<TetMesh> streamed =
@@ -76,13 +70,7 @@ inline void convert_quietly(const std::vector<std::filesystem::path>& inputs, co
     TetIndexRange converted_tets;
     converted_tets.add(mesh.tets);
     check_mesh(mesh, converted_tets, "convert()");
-  } catch (const InputError&) {
-  } catch (const std::exception& e) {
-    if (strict()) {
-      std::fprintf(stderr, "not an InputError: %s\n", e.what());
-      std::abort();
-    }
-  }
+  });
 }
 
 }  // namespace metacell::fuzz

@@ -10,13 +10,39 @@
 #include <cerrno>
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <string>
 #include <string_view>
 
 namespace metacell::fuzz {
+
+// METACELL_FUZZ_STRICT=1: an exception other than the reader's own error type is a finding.
+inline bool strict() {
+  static const bool on = [] {
+    const char* v = std::getenv("METACELL_FUZZ_STRICT");
+    return v && *v == '1';
+  }();
+  return on;
+}
+
+// Runs `action` on fuzzed input: refusing it with `Expected` is the expected outcome; any other
+// exception is accepted unless strict(), where it aborts so that libFuzzer reports the input.
+template <class Expected, class Action>
+void refused_as(const char* expected_name, Action&& action) {
+  try {
+    action();
+  } catch (const Expected&) {
+  } catch (const std::exception& e) {
+    if (strict()) {
+      std::fprintf(stderr, "not a %s: %s\n", expected_name, e.what());
+      std::abort();
+    }
+  }
+}
 
 // libFuzzer ends with _Exit (no atexit handlers), so each process removes the folders of earlier
 // fuzz processes that are gone instead; the folders of running ones are left alone.

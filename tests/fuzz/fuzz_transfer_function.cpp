@@ -41,14 +41,6 @@ void exercise(const metacell::render::TransferFunction& tf) {
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace metacell::fuzz;
   const auto file = write_input("tf.json", as_text(data, size));
-  try {
-    exercise(metacell::render::load_transfer_function(file));
-  } catch (const metacell::render::RenderError&) {
-  } catch (const std::exception& e) {
-    if (strict()) {
-      std::fprintf(stderr, "not a RenderError: %s\n", e.what());
-      std::abort();
-    }
-  }
+  refused_as<metacell::render::RenderError>("RenderError", [&] { exercise(metacell::render::load_transfer_function(file)); });
   return 0;
 }
