@@ -8,7 +8,8 @@ add_library(metacell_format
   src/bbio_stab.cpp
   src/verify.cpp
   src/storage.cpp
-  src/allocator.cpp)
+  src/allocator.cpp
+  src/mpi_startup.cpp)
 target_include_directories(metacell_format PUBLIC include PRIVATE src)
 target_link_libraries(metacell_format PUBLIC MPI::MPI_CXX PRIVATE metacell_hdf5 PkgConfig::ZSTD)
 

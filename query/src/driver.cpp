@@ -8,6 +8,7 @@
 // one rank the host is its own worker and pieces stay in memory.
 #include "driver.hpp"
 
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -28,6 +29,7 @@
 #include <vector>
 
 #include "atomic_file.hpp"
+#include "handoff.hpp"
 #include "cleanup.hpp"
 #include "metacell/query.hpp"
 #include "schedule.hpp"
@@ -139,15 +141,19 @@ struct JobRecord {
   double read_seconds = 0;
   double extract_seconds = 0;
   std::int64_t triangles = 0;  // unwelded, over the job's isovalues
+  std::int64_t bytes_read = 0;
+  std::int64_t compressed_bytes_read = 0;
 };
 
 struct WorkerReport {
   int rank = 0;
   std::string scratch;  // empty when the pieces stayed in memory
   std::vector<JobRecord> jobs;
-  double busy_seconds = 0;
+  double busy_seconds = 0;       // read + extract, summed over jobs (they overlap in time)
+  double job_phase_seconds = 0;  // first read to last piece written
   double read_seconds = 0;
   double extract_seconds = 0;
+  std::int64_t peak_rss_bytes = 0;
   std::vector<std::int64_t> tets_per_iso;
   format::ReadStats stats;
   std::string error;
@@ -155,7 +161,8 @@ struct WorkerReport {
 
 json to_json(const JobRecord& j) {
   return {{"metacell", j.metacell}, {"cells", j.cells}, {"read_seconds", j.read_seconds},
-          {"extract_seconds", j.extract_seconds}, {"triangles", j.triangles}};
+          {"extract_seconds", j.extract_seconds}, {"triangles", j.triangles}, {"bytes_read", j.bytes_read},
+          {"compressed_bytes_read", j.compressed_bytes_read}};
 }
 
 json to_json(const WorkerReport& r) {
@@ -165,6 +172,8 @@ json to_json(const WorkerReport& r) {
           {"scratch", r.scratch},
           {"jobs_taken", r.jobs.size()},
           {"busy_seconds", r.busy_seconds},
+          {"job_phase_seconds", r.job_phase_seconds},
+          {"peak_rss_bytes", r.peak_rss_bytes},
           {"read_seconds", r.read_seconds},
           {"extract_seconds", r.extract_seconds},
           {"tets_per_iso", r.tets_per_iso},
@@ -180,6 +189,8 @@ WorkerReport report_from_json(const json& j) {
   r.rank = j.at("rank");
   r.scratch = j.at("scratch");
   r.busy_seconds = j.at("busy_seconds");
+  r.job_phase_seconds = j.at("job_phase_seconds");
+  r.peak_rss_bytes = j.at("peak_rss_bytes");
   r.read_seconds = j.at("read_seconds");
   r.extract_seconds = j.at("extract_seconds");
   r.tets_per_iso = j.at("tets_per_iso").get<std::vector<std::int64_t>>();
@@ -189,7 +200,7 @@ WorkerReport report_from_json(const json& j) {
   r.error = j.at("error");
   for (const json& job : j.at("jobs"))
     r.jobs.push_back({job.at("metacell"), job.at("cells"), job.at("read_seconds"), job.at("extract_seconds"),
-                      job.at("triangles")});
+                      job.at("triangles"), job.at("bytes_read"), job.at("compressed_bytes_read")});
   return r;
 }
 
@@ -197,46 +208,80 @@ WorkerReport report_from_json(const json& j) {
 
 using PieceSink = std::function<void(std::uint32_t iso, std::int64_t metacell, SurfacePiece&& piece)>;
 
+std::int64_t peak_rss_bytes() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return static_cast<std::int64_t>(usage.ru_maxrss) * 1024;  // Linux reports KiB
+}
+
+struct LoadedJob {
+  Job job;
+  format::MetaCell metacell;
+  JobRecord record;
+};
+
+// Reads on the calling thread (HDF5 and MPI stay there) and marches on a second one, so the next
+// meta-cell is read while the current one is marched (handoff.hpp). finish() before report().
 class Worker {
  public:
   Worker(format::ContainerReader& reader, std::size_t field, const DriverOptions& options, int rank, int fault_rank,
          PieceSink sink)
-      : reader_(reader), field_(field), options_(options), fault_rank_(fault_rank), sink_(std::move(sink)) {
+      : reader_(reader), field_(field), options_(options), fault_rank_(fault_rank), sink_(std::move(sink)),
+        marcher_([this](LoadedJob&& job) { march_job(std::move(job)); }) {
     report_.rank = rank;
-    report_.tets_per_iso.assign(options.isos.size(), 0);
   }
 
   void run(const Job& job) {
     const auto t0 = Clock::now();
-    const format::MetaCell metacell = reader_.read_metacell(job.metacell, {field_});
-    const double read_seconds = seconds_since(t0);
-    const auto t1 = Clock::now();
-    JobRecord record{job.metacell, static_cast<std::int64_t>(metacell.cells.size()), read_seconds, 0, 0};
-    for (std::uint32_t iso : job.isos) {
-      SurfacePiece piece = march(metacell, 0, options_.isos.at(iso));
-      report_.tets_per_iso[iso] += piece.tets_scanned;
-      record.triangles += static_cast<std::int64_t>(piece.triangles.size());
-      sink_(iso, job.metacell, std::move(piece));
-    }
-    record.extract_seconds = seconds_since(t1);
-    report_.read_seconds += record.read_seconds;
-    report_.extract_seconds += record.extract_seconds;
-    report_.busy_seconds += seconds_since(t0);
-    report_.jobs.push_back(record);
-    inject_fault_for_tests();
+    if (!started_) started_ = t0;
+    const format::ReadStats before = reader_.stats();
+    LoadedJob loaded{job, reader_.read_metacell(job.metacell, {field_}), {}};
+    const format::ReadStats after = reader_.stats();
+    loaded.record = {job.metacell, static_cast<std::int64_t>(loaded.metacell.cells.size()), seconds_since(t0), 0, 0,
+                     after.bytes_read - before.bytes_read, after.compressed_bytes_read - before.compressed_bytes_read};
+    report_.read_seconds += loaded.record.read_seconds;
+    marcher_.push(std::move(loaded));
   }
 
   // Collective I/O: a worker without work still takes part in every read.
   void idle_read() { reader_.read_metacell(std::nullopt, {field_}); }
 
+  // Waits for the last job's pieces; rethrows a marching failure.
+  void finish() {
+    marcher_.finish();
+    if (started_) report_.job_phase_seconds = seconds_since(*started_);
+    report_.jobs = jobs_;
+    report_.tets_per_iso = tets_per_iso_;
+    report_.extract_seconds = extract_seconds_;
+    report_.busy_seconds = busy_seconds_;
+  }
+
   WorkerReport& report() {
     report_.stats = reader_.stats();
+    report_.peak_rss_bytes = peak_rss_bytes();
     return report_;
   }
 
  private:
+  // On the marching thread: touches only the report's marching fields and the sink.
+  void march_job(LoadedJob&& job) {
+    const auto t1 = Clock::now();
+    JobRecord& record = job.record;
+    for (std::uint32_t iso : job.job.isos) {
+      SurfacePiece piece = march(job.metacell, 0, options_.isos.at(iso));
+      tets_per_iso_[iso] += piece.tets_scanned;
+      record.triangles += static_cast<std::int64_t>(piece.triangles.size());
+      sink_(iso, job.job.metacell, std::move(piece));
+    }
+    record.extract_seconds = seconds_since(t1);
+    extract_seconds_ += record.extract_seconds;
+    busy_seconds_ += record.read_seconds + record.extract_seconds;
+    jobs_.push_back(record);
+    inject_fault_for_tests();
+  }
+
   void inject_fault_for_tests() {
-    if (options_.test_fault.empty() || report_.rank != fault_rank_ || report_.jobs.size() != 1) return;
+    if (options_.test_fault.empty() || report_.rank != fault_rank_ || jobs_.size() != 1) return;
     if (options_.test_fault == "kill") std::raise(SIGKILL);
     throw std::runtime_error("worker rank " + std::to_string(report_.rank) + ": injected fault (--test-worker-fault)");
   }
@@ -247,6 +292,12 @@ class Worker {
   int fault_rank_;
   PieceSink sink_;
   WorkerReport report_;
+  std::optional<Clock::time_point> started_;
+  // Written by the marching thread only; copied into the report after finish().
+  std::vector<JobRecord> jobs_;
+  std::vector<std::int64_t> tets_per_iso_ = std::vector<std::int64_t>(options_.isos.size(), 0);
+  double extract_seconds_ = 0, busy_seconds_ = 0;
+  Handoff<LoadedJob> marcher_;  // last: its thread starts once everything it uses exists
 };
 
 // --- the host's plan ---
@@ -488,6 +539,7 @@ int run_alone(const DriverOptions& o, const std::vector<std::filesystem::path>& 
       pieces[iso].push_back(std::move(piece));
     });
     for (const Job& job : plan.jobs) worker.run(job);
+    worker.finish();
     const WorkerReport report = worker.report();
     const MergeResult merged = merge_and_write(pieces, o, outputs, 0.0, reader.info().point_precision);
     write_stats(o, plan, outputs, 1, {report}, reader.stats(), merged, start);
@@ -607,6 +659,7 @@ int run_worker(const DriverOptions& o, std::size_t field, std::int64_t run_token
     });
     if (o.schedule == Schedule::dynamic) work_dynamic(worker);
     else work_static(worker, jobs, worker_index, workers, collective);
+    worker.finish();
     scratch->close();
     report = worker.report();
     report.scratch = scratch->path().string();

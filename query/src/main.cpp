@@ -51,6 +51,7 @@ int parse(int argc, char** argv, int rank, metacell::query::DriverOptions& o) {
 
 int main(int argc, char** argv) {
   metacell::format::reuse_freed_memory();
+  metacell::format::prefer_lean_mpi_startup();
   MPI_Init(&argc, &argv);
   int rank = 0;
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);

@@ -6,6 +6,7 @@
 // bit-identical coordinates.
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cstdint>
 #include <stdexcept>
 #include <string>
@@ -129,9 +130,56 @@ Crossing cross_edge(const format::MetaCell& metacell, const std::vector<double>&
   return {{g_lo, g_hi}, {p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1]), p[2] + t * (q[2] - p[2])}};
 }
 
-std::size_t rank_of(const std::vector<std::uint64_t>& sorted, std::uint64_t value) {
-  return static_cast<std::size_t>(std::lower_bound(sorted.begin(), sorted.end(), value) - sorted.begin());
-}
+// The distinct edges of a piece in first-seen order, and each triangle corner's index among them.
+// Open addressing on the packed edge: one probe per corner on average, where sorting the corners
+// and binary-searching each one cost a third of a worker's marching time on B2.
+class EdgeIndex {
+ public:
+  // Each crossed edge is a corner of several triangles, so a quarter of the corners is a good
+  // first size; the table doubles whenever it gets half full.
+  explicit EdgeIndex(std::size_t corners) { resize(std::max<std::size_t>(16, std::bit_ceil(corners / 4 + 1))); }
+
+  std::int32_t insert(std::uint64_t edge) {
+    for (std::size_t i = hash(edge) & mask_;; i = (i + 1) & mask_) {
+      Slot& slot = slots_[i];
+      if (slot.edge == edge) return slot.index;
+      if (slot.edge == kEmpty) {
+        slot = {edge, static_cast<std::int32_t>(edges_.size())};
+        edges_.push_back(edge);
+        if (2 * edges_.size() > slots_.size()) resize(2 * slots_.size());
+        return static_cast<std::int32_t>(edges_.size() - 1);
+      }
+    }
+  }
+
+  const std::vector<std::uint64_t>& edges() const { return edges_; }
+
+ private:
+  // Local indices are < 2^31, so a packed edge never has all bits set.
+  static constexpr std::uint64_t kEmpty = ~std::uint64_t{0};
+  struct Slot {
+    std::uint64_t edge;
+    std::int32_t index;
+  };
+  static std::size_t hash(std::uint64_t x) {
+    x ^= x >> 29;
+    x *= 0xbf58476d1ce4e5b9ULL;
+    return static_cast<std::size_t>(x ^ (x >> 32));
+  }
+  void resize(std::size_t size) {
+    slots_.assign(size, {kEmpty, 0});
+    mask_ = size - 1;
+    for (std::size_t e = 0; e < edges_.size(); ++e) {
+      std::size_t i = hash(edges_[e]) & mask_;
+      while (slots_[i].edge != kEmpty) i = (i + 1) & mask_;
+      slots_[i] = {edges_[e], static_cast<std::int32_t>(e)};
+    }
+  }
+
+  std::vector<Slot> slots_;
+  std::vector<std::uint64_t> edges_;
+  std::size_t mask_ = 0;
+};
 
 }  // namespace
 
@@ -155,15 +203,17 @@ SurfacePiece march(const format::MetaCell& metacell, std::size_t field_slot, dou
   }
 
   // Pass 2: each distinct edge crossed once; several edges may end in the same vertex key.
-  std::vector<std::uint64_t> edges = triangle_edges;
-  std::sort(edges.begin(), edges.end());
-  edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
+  EdgeIndex index(triangle_edges.size());
+  std::vector<std::int32_t> corner_edge(triangle_edges.size());
+  for (std::size_t i = 0; i < triangle_edges.size(); ++i) corner_edge[i] = index.insert(triangle_edges[i]);
+  const std::vector<std::uint64_t>& edges = index.edges();
   std::vector<Crossing> crossings;
   crossings.reserve(edges.size());
   for (std::uint64_t e : edges) crossings.push_back(cross_edge(metacell, values, e, iso));
 
   SurfacePiece piece;
   piece.tets_scanned = static_cast<std::int64_t>(metacell.cells.size());
+  piece.keys.reserve(crossings.size());
   for (const Crossing& c : crossings) piece.keys.push_back(c.key);
   std::sort(piece.keys.begin(), piece.keys.end());
   piece.keys.erase(std::unique(piece.keys.begin(), piece.keys.end()), piece.keys.end());
@@ -179,10 +229,11 @@ SurfacePiece march(const format::MetaCell& metacell, std::size_t field_slot, dou
   }
 
   // Pass 3: triangles on point indices; those whose corners merged into one key collapse.
+  piece.triangles.reserve(triangle_edges.size() / 3);
   for (std::size_t t = 0; t + 2 < triangle_edges.size(); t += 3) {
-    const std::array<std::int32_t, 3> tri{edge_to_point[rank_of(edges, triangle_edges[t])],
-                                         edge_to_point[rank_of(edges, triangle_edges[t + 1])],
-                                         edge_to_point[rank_of(edges, triangle_edges[t + 2])]};
+    const std::array<std::int32_t, 3> tri{edge_to_point[static_cast<std::size_t>(corner_edge[t])],
+                                         edge_to_point[static_cast<std::size_t>(corner_edge[t + 1])],
+                                         edge_to_point[static_cast<std::size_t>(corner_edge[t + 2])]};
     if (tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2]) continue;
     piece.triangles.push_back(tri);
   }

@@ -12,6 +12,7 @@
 // edge keeps as many uses in one direction as in the other: a closed surface stays closed.
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cstdint>
 #include <numeric>
 #include <stdexcept>
@@ -137,11 +138,27 @@ OrientedTriangle orient(const Triangle& t) {
   return {positive ? c : Triangle{c[0], c[2], c[1]}, positive};
 }
 
+// Sorted by vertex set: bucketed by the smallest index (a counting sort, linear in triangles and
+// points), then each bucket's few triangles sorted. A comparison sort of all triangles was a
+// third of the weld.
+std::vector<OrientedTriangle> sorted_by_vertex_set(const std::vector<OrientedTriangle>& triangles, std::size_t points) {
+  std::vector<std::size_t> start(points + 1, 0);
+  for (const OrientedTriangle& t : triangles) ++start[static_cast<std::size_t>(t.vertex_set[0]) + 1];
+  std::partial_sum(start.begin(), start.end(), start.begin());
+  std::vector<OrientedTriangle> sorted(triangles.size());
+  std::vector<std::size_t> next(start.begin(), start.end() - 1);
+  for (const OrientedTriangle& t : triangles) sorted[next[static_cast<std::size_t>(t.vertex_set[0])]++] = t;
+  const auto by_set = [](const OrientedTriangle& x, const OrientedTriangle& y) { return x.vertex_set < y.vertex_set; };
+  for (std::size_t v = 0; v < points; ++v)
+    if (start[v + 1] - start[v] > 1)
+      std::sort(sorted.begin() + static_cast<std::ptrdiff_t>(start[v]),
+                sorted.begin() + static_cast<std::ptrdiff_t>(start[v + 1]), by_set);
+  return sorted;
+}
+
 // Keeps one triangle per vertex set whose orientations do not cancel, in ascending order.
-std::vector<Triangle> resolve_duplicates(std::vector<OrientedTriangle> triangles) {
-  std::sort(triangles.begin(), triangles.end(), [](const OrientedTriangle& a, const OrientedTriangle& b) {
-    return a.vertex_set < b.vertex_set;
-  });
+std::vector<Triangle> resolve_duplicates(const std::vector<OrientedTriangle>& unsorted, std::size_t points) {
+  const std::vector<OrientedTriangle> triangles = sorted_by_vertex_set(unsorted, points);
   std::vector<Triangle> kept;
   kept.reserve(triangles.size());
   for (std::size_t i = 0; i < triangles.size();) {
@@ -186,25 +203,45 @@ void drop_unused_points(Surface& s) {
     for (std::int64_t& v : t) v = new_index[static_cast<std::size_t>(v)];
 }
 
-// Points that coincide at the stored coordinates' precision are one point: the smallest key of each
-// group stands for all. Coordinates are bit-identical across meta-cells, so this is deterministic.
+// Points that coincide at the stored coordinates' precision are one point: the smallest index of
+// each group stands for all. Coordinates are bit-identical across meta-cells, so this is
+// deterministic. Coincidences are rare, so an open-addressing table over the rounded coordinates
+// (first insertion = smallest index) replaces sorting all points.
 std::vector<std::int64_t> coincident_aliases(const std::vector<std::array<double, 3>>& points, format::Precision precision) {
-  auto rounded = [&](std::size_t i) {
-    std::array<double, 3> r = points[i];
-    if (precision == format::Precision::float32)
-      for (double& x : r) x = static_cast<double>(static_cast<float>(x));
+  using Coordinates = std::array<double, 3>;
+  const auto rounded = [&](std::size_t i) {
+    Coordinates r = points[i];
+    for (double& x : r) {
+      if (precision == format::Precision::float32) x = static_cast<double>(static_cast<float>(x));
+      x += 0.0;  // -0 and +0 compare equal, so they must hash alike
+    }
     return r;
   };
-  std::vector<std::size_t> order(points.size());
-  std::iota(order.begin(), order.end(), std::size_t{0});
-  std::vector<std::array<double, 3>> keys(points.size());
-  for (std::size_t i = 0; i < points.size(); ++i) keys[i] = rounded(i);
-  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return keys[a] != keys[b] ? keys[a] < keys[b] : a < b; });
+  const auto hash = [](const Coordinates& r) {
+    std::uint64_t h = 0x9e3779b97f4a7c15ULL;
+    for (double x : r) {
+      h ^= std::bit_cast<std::uint64_t>(x);
+      h *= 0xbf58476d1ce4e5b9ULL;
+      h ^= h >> 31;
+    }
+    return static_cast<std::size_t>(h);
+  };
+  const std::size_t size = std::bit_ceil(2 * points.size() + 16);
+  std::vector<std::int64_t> slot(size, -1);
   std::vector<std::int64_t> alias(points.size());
-  for (std::size_t k = 0; k < order.size();) {
-    std::size_t j = k;
-    while (j < order.size() && keys[order[j]] == keys[order[k]]) alias[order[j++]] = static_cast<std::int64_t>(order[k]);
-    k = j;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Coordinates r = rounded(i);
+    for (std::size_t h = hash(r) & (size - 1);; h = (h + 1) & (size - 1)) {
+      if (slot[h] < 0) {
+        slot[h] = static_cast<std::int64_t>(i);
+        alias[i] = static_cast<std::int64_t>(i);
+        break;
+      }
+      if (rounded(static_cast<std::size_t>(slot[h])) == r) {
+        alias[i] = slot[h];
+        break;
+      }
+    }
   }
   return alias;
 }
@@ -236,7 +273,7 @@ Surface weld(const std::vector<SurfacePiece>& pieces, format::Precision precisio
       triangles.push_back(orient(w));
     }
   }
-  surface.triangles = resolve_duplicates(std::move(triangles));
+  surface.triangles = resolve_duplicates(triangles, surface.points.size());
   drop_unused_points(surface);
   return surface;
 }

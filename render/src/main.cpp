@@ -9,6 +9,7 @@ int run_driver(int argc, char** argv);
 
 int main(int argc, char** argv) {
   metacell::format::reuse_freed_memory();
+  metacell::format::prefer_lean_mpi_startup();
   MPI_Init(&argc, &argv);
   const int code = metacell::render::run_driver(argc, argv);
   MPI_Finalize();

@@ -222,4 +222,8 @@ void register_zstd_filter();
 // meta-cell after meta-cell call it once at start.
 void reuse_freed_memory();
 
+// Before MPI_Init: Open MPI's ob1 point-to-point layer unless OMPI_MCA_pml is set (see
+// mpi_startup.cpp: the drivers send only small control messages).
+void prefer_lean_mpi_startup();
+
 }  // namespace metacell::format
