@@ -50,6 +50,7 @@ int parse(int argc, char** argv, int rank, metacell::query::DriverOptions& o) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  metacell::format::use_huge_pages(argv);
   metacell::format::reuse_freed_memory();
   metacell::format::prefer_lean_mpi_startup();
   MPI_Init(&argc, &argv);

@@ -8,6 +8,7 @@ int run_driver(int argc, char** argv);
 }
 
 int main(int argc, char** argv) {
+  metacell::format::use_huge_pages(argv);
   metacell::format::reuse_freed_memory();
   metacell::format::prefer_lean_mpi_startup();
   MPI_Init(&argc, &argv);

@@ -222,6 +222,10 @@ void register_zstd_filter();
 // meta-cell after meta-cell call it once at start.
 void reuse_freed_memory();
 
+// First thing in main: restarts the process once with glibc's transparent-huge-page tunable set,
+// unless GLIBC_TUNABLES already names it (see allocator.cpp). Returns only when no restart happened.
+void use_huge_pages(char** argv);
+
 // Before MPI_Init: Open MPI's ob1 point-to-point layer unless OMPI_MCA_pml is set (see
 // mpi_startup.cpp: the drivers send only small control messages).
 void prefer_lean_mpi_startup();
