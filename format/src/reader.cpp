@@ -5,6 +5,7 @@
 #include <set>
 
 #include "bbio_walk.hpp"
+#include "chunk_read.hpp"
 #include "hdf5_util.hpp"
 #include "layout.hpp"
 #include "metacell/format.hpp"
@@ -79,6 +80,16 @@ struct ContainerReader::Impl {
   std::vector<Id> bbio_nodes, bbio_entries;
   std::vector<std::int64_t> nodes_per_block, entries_per_block, node_count, entry_count;
   std::map<hid_t, std::vector<std::int64_t>> chunk_bytes;  // stored bytes per chunk, lazily
+  std::map<hid_t, std::unique_ptr<detail::DirectChunkReader>> direct;  // per dataset, lazily
+
+  // Independent and serial reads of shuffle + zstd data decode chunks themselves (chunk_read.hpp).
+  template <class T>
+  bool read_direct(hid_t dataset, hsize_t first, hsize_t count, std::vector<T>& out, const std::string& context) {
+    if (options.io == IoMode::collective || count == 0) return false;
+    auto& reader = direct[dataset];
+    if (!reader) reader = std::make_unique<detail::DirectChunkReader>(dataset);
+    return reader->usable() && reader->read(dxpl, first, count, out.data(), context);
+  }
 
   template <class T>
   T first_value(const std::vector<T>& values, const std::string& what) const {
@@ -241,7 +252,8 @@ struct ContainerReader::Impl {
                   const std::string& name, bool selected) {
     require_rows(dataset, first, selected ? count : 0, cols, where + ": " + name);
     out.resize(static_cast<std::size_t>(selected ? count * cols : 0));
-    h5::read_rows(dataset, mem_type, first, selected ? count : 0, out.data(), dxpl, where + ": " + name);
+    if (!(selected && read_direct(dataset, first, count, out, where + ": " + name)))
+      h5::read_rows(dataset, mem_type, first, selected ? count : 0, out.data(), dxpl, where + ": " + name);
     if (!selected) return;
     Id type(H5Dget_type(dataset));
     stats.bytes_read += static_cast<std::int64_t>(count * cols * H5Tget_size(type));
