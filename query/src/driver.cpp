@@ -267,11 +267,14 @@ class Worker {
   void march_job(LoadedJob&& job) {
     const auto t1 = Clock::now();
     JobRecord& record = job.record;
-    for (std::uint32_t iso : job.job.isos) {
-      SurfacePiece piece = march(job.metacell, 0, options_.isos.at(iso));
-      tets_per_iso_[iso] += piece.tets_scanned;
-      record.triangles += static_cast<std::int64_t>(piece.triangles.size());
-      sink_(iso, job.job.metacell, std::move(piece));
+    std::vector<double> isos;
+    for (std::uint32_t iso : job.job.isos) isos.push_back(options_.isos.at(iso));
+    std::vector<SurfacePiece> pieces = march(job.metacell, 0, isos);
+    for (std::size_t k = 0; k < pieces.size(); ++k) {
+      const std::uint32_t iso = job.job.isos[k];
+      tets_per_iso_[iso] += pieces[k].tets_scanned;
+      record.triangles += static_cast<std::int64_t>(pieces[k].triangles.size());
+      sink_(iso, job.job.metacell, std::move(pieces[k]));
     }
     record.extract_seconds = seconds_since(t1);
     extract_seconds_ += record.extract_seconds;

@@ -54,6 +54,7 @@ int main(int argc, char** argv) {
   metacell::format::reuse_freed_memory();
   metacell::format::prefer_lean_mpi_startup();
   MPI_Init(&argc, &argv);
+  metacell::format::release_default_core_binding();
   int rank = 0;
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);
   metacell::query::DriverOptions options;

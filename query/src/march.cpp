@@ -6,6 +6,7 @@
 // bit-identical coordinates.
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <bit>
 #include <cstdint>
 #include <stdexcept>
@@ -181,27 +182,85 @@ class EdgeIndex {
   std::size_t mask_ = 0;
 };
 
-}  // namespace
+// Per point, how many of the ascending isovalues it reaches (value >= iso): for isovalue j the
+// point is inside exactly when j < level. A cell is crossed by the isovalues between its corners'
+// lowest and highest level, so one pass over the cells serves every isovalue of a job.
+std::vector<std::uint8_t> levels(const std::vector<double>& values, const std::vector<double>& ascending) {
+  std::vector<std::uint8_t> level(values.size());
+  for (std::size_t p = 0; p < values.size(); ++p) {
+    const double v = values[p];
+    std::size_t l = 0;
+    while (l < ascending.size() && v >= ascending[l]) ++l;  // NaN reaches none
+    level[p] = static_cast<std::uint8_t>(l);
+  }
+  return level;
+}
 
-SurfacePiece march(const format::MetaCell& metacell, std::size_t field_slot, double iso) {
-  check_metacell(metacell, field_slot);
-  const std::vector<double>& values = metacell.fields[field_slot];
+// Pass 1 for all isovalues: the triangles of each as triples of packed local edges.
+std::vector<std::vector<std::uint64_t>> crossed_edges(const format::MetaCell& metacell,
+                                                      const std::vector<std::uint8_t>& level, std::size_t isos) {
+  std::vector<std::vector<std::uint64_t>> triangle_edges(isos);
   const std::size_t point_count = metacell.points.size();
-
-  // Pass 1: the triangles as triples of packed local edges.
-  std::vector<std::uint64_t> triangle_edges;
   for (std::size_t c = 0; c < metacell.cells.size(); ++c) {
     const auto& cell = metacell.cells[c];
     if (!cell_in_range(cell, point_count))
       throw std::invalid_argument("march: cell " + std::to_string(c) + " indexes a point outside its meta-cell");
-    int bits = 0;
-    for (int v = 0; v < 4; ++v)
-      if (values[static_cast<std::size_t>(cell[v])] >= iso) bits |= 1 << v;
-    const MarchCase& mc = kCases[bits];
-    for (int t = 0; t < mc.triangles; ++t)
-      for (const TetEdge& e : mc.triangle[t]) triangle_edges.push_back(pack_edge(cell[e[0]], cell[e[1]]));
+    const std::array<int, 4> l{level[static_cast<std::size_t>(cell[0])], level[static_cast<std::size_t>(cell[1])],
+                               level[static_cast<std::size_t>(cell[2])], level[static_cast<std::size_t>(cell[3])]};
+    const int lo = std::min(std::min(l[0], l[1]), std::min(l[2], l[3]));
+    const int hi = std::max(std::max(l[0], l[1]), std::max(l[2], l[3]));
+    for (int j = lo; j < hi; ++j) {
+      const int bits = int(l[0] > j) | int(l[1] > j) << 1 | int(l[2] > j) << 2 | int(l[3] > j) << 3;
+      const MarchCase& mc = kCases[bits];
+      std::vector<std::uint64_t>& out = triangle_edges[static_cast<std::size_t>(j)];
+      for (int t = 0; t < mc.triangles; ++t)
+        for (const TetEdge& e : mc.triangle[t]) out.push_back(pack_edge(cell[e[0]], cell[e[1]]));
+    }
   }
+  return triangle_edges;
+}
 
+SurfacePiece piece_from_edges(const format::MetaCell& metacell, const std::vector<double>& values, double iso,
+                              const std::vector<std::uint64_t>& triangle_edges);
+
+}  // namespace
+
+SurfacePiece march(const format::MetaCell& metacell, std::size_t field_slot, double iso) {
+  return std::move(march(metacell, field_slot, std::vector<double>{iso}).front());
+}
+
+std::vector<SurfacePiece> march(const format::MetaCell& metacell, std::size_t field_slot, const std::vector<double>& isos) {
+  // Levels fit a byte: longer lists are marched 255 isovalues at a time.
+  constexpr std::size_t kMaxPerPass = 255;
+  if (isos.size() > kMaxPerPass) {
+    std::vector<SurfacePiece> all;
+    for (std::size_t k = 0; k < isos.size(); k += kMaxPerPass) {
+      const std::vector<double> part(isos.begin() + static_cast<std::ptrdiff_t>(k),
+                                     isos.begin() + static_cast<std::ptrdiff_t>(std::min(isos.size(), k + kMaxPerPass)));
+      for (SurfacePiece& p : march(metacell, field_slot, part)) all.push_back(std::move(p));
+    }
+    return all;
+  }
+  check_metacell(metacell, field_slot);
+  const std::vector<double>& values = metacell.fields[field_slot];
+  // A NaN isovalue is reached by no value: its piece stays empty.
+  std::vector<std::size_t> order;
+  for (std::size_t k = 0; k < isos.size(); ++k)
+    if (!std::isnan(isos[k])) order.push_back(k);
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return isos[a] < isos[b]; });
+  std::vector<double> ascending;
+  for (std::size_t k : order) ascending.push_back(isos[k]);
+  const std::vector<std::vector<std::uint64_t>> edges = crossed_edges(metacell, levels(values, ascending), ascending.size());
+  std::vector<SurfacePiece> pieces(isos.size());
+  for (SurfacePiece& p : pieces) p.tets_scanned = static_cast<std::int64_t>(metacell.cells.size());
+  for (std::size_t j = 0; j < order.size(); ++j) pieces[order[j]] = piece_from_edges(metacell, values, ascending[j], edges[j]);
+  return pieces;
+}
+
+namespace {
+
+SurfacePiece piece_from_edges(const format::MetaCell& metacell, const std::vector<double>& values, double iso,
+                              const std::vector<std::uint64_t>& triangle_edges) {
   // Pass 2: each distinct edge crossed once; several edges may end in the same vertex key.
   EdgeIndex index(triangle_edges.size());
   std::vector<std::int32_t> corner_edge(triangle_edges.size());
@@ -240,4 +299,5 @@ SurfacePiece march(const format::MetaCell& metacell, std::size_t field_slot, dou
   return piece;
 }
 
+}  // namespace
 }  // namespace metacell::query

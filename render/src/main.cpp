@@ -12,6 +12,7 @@ int main(int argc, char** argv) {
   metacell::format::reuse_freed_memory();
   metacell::format::prefer_lean_mpi_startup();
   MPI_Init(&argc, &argv);
+  metacell::format::release_default_core_binding();
   const int code = metacell::render::run_driver(argc, argv);
   MPI_Finalize();
   return code;

@@ -230,4 +230,8 @@ void use_huge_pages(char** argv);
 // mpi_startup.cpp: the drivers send only small control messages).
 void prefer_lean_mpi_startup();
 
+// After MPI_Init: undoes Open MPI's default one-core pin of small runs (the drivers are
+// multi-threaded) unless the user chose a binding (see mpi_startup.cpp).
+void release_default_core_binding();
+
 }  // namespace metacell::format

@@ -40,6 +40,8 @@ struct Surface {
 
 // Marching tetrahedra on one meta-cell: a vertex is inside when its value >= iso.
 SurfacePiece march(const format::MetaCell& metacell, std::size_t field_slot, double iso);
+// The same for several isovalues in one pass over the cells: result k is march(..., isos[k]).
+std::vector<SurfacePiece> march(const format::MetaCell& metacell, std::size_t field_slot, const std::vector<double>& isos);
 
 // Welds pieces by point key: no duplicate points, no duplicate or zero-area triangles. The result
 // does not depend on the order of the pieces.
