@@ -180,3 +180,54 @@ TEST_F(RenderDriver, CompareSubcommand) {
   EXPECT_EQ(size.code, 2);
   EXPECT_NE(size.err.find("size"), std::string::npos) << size.err;
 }
+
+TEST_F(RenderDriver, StaticScheduleGivesTheSameImageRoundRobin) {
+  std::vector<std::string> images;
+  for (const std::string schedule : {"dynamic", "static"}) {
+    const fs::path pfm = kDir / ("schedule_" + schedule + ".pfm"), stats = kDir / ("schedule_" + schedule + ".json");
+    const CommandResult r = run(base() + " --float " + pfm.string() + " --stats " + stats.string() + " --schedule " + schedule + " --force", 3);
+    ASSERT_EQ(r.code, 0) << r.err;
+    images.push_back(slurp(pfm));
+    const auto j = nlohmann::json::parse(slurp(stats));
+    EXPECT_EQ(j["schedule"], schedule);
+    EXPECT_EQ(j["kernel"], "exact");
+    if (schedule == "static") {  // tile k on worker 1 + k mod 2, six each
+      ASSERT_EQ(j["per_tile"].size(), 12u);
+      for (const auto& t : j["per_tile"]) EXPECT_EQ(t["worker"].get<int>(), 1 + t["tile"].get<int>() % 2) << t.dump();
+      for (const auto& w : j["workers"]) EXPECT_EQ(w["tiles"].get<int>(), 6);
+    }
+  }
+  ASSERT_GT(images[0].size(), 48u * 40u * 12u);
+  EXPECT_EQ(images[0], images[1]);
+}
+
+TEST_F(RenderDriver, KernelSwitchDefaultsToExactAndIsRecorded) {
+  const auto render = [&](const std::string& name, const std::string& options) {
+    const fs::path pfm = kDir / ("kernel_" + name + ".pfm"), stats = kDir / ("kernel_" + name + ".json");
+    const CommandResult r = run(base() + " --float " + pfm.string() + " --stats " + stats.string() + " --force " + options, 2);
+    EXPECT_EQ(r.code, 0) << r.err;
+    return std::pair{pfm, nlohmann::json::parse(slurp(stats))};
+  };
+  const auto [none, none_stats] = render("default", "");
+  const auto [exact, exact_stats] = render("exact", "--kernel exact");
+  const auto [midpoint, midpoint_stats] = render("midpoint", "--kernel midpoint");
+  const auto [table, table_stats] = render("table", "--kernel preintegrated --preint-size 128");
+  EXPECT_EQ(slurp(none), slurp(exact));  // the default is today's exact kernel, byte for byte
+  EXPECT_EQ(none_stats["kernel"], "exact");
+  EXPECT_EQ(midpoint_stats["kernel"], "midpoint");
+  EXPECT_EQ(table_stats["kernel"], "preintegrated");
+  EXPECT_EQ(table_stats["preint_size"], 128);
+  EXPECT_FALSE(none_stats.contains("preint_size"));
+  for (const fs::path& approx : {midpoint, table}) {
+    const mr::ImageDifference d = mr::compare_images(mr::read_image(approx), mr::read_image(exact));
+    EXPECT_GT(d.rmse_all, 0.0) << approx;  // an approximation, not the exact kernel again
+    EXPECT_LT(d.rmse_all, 2.0 / 255) << approx;
+  }
+  const CommandResult bad = run(base() + " -o " + (kDir / "bad.png").string() + " --kernel fast");
+  EXPECT_NE(bad.code, 0);
+  EXPECT_NE(bad.err.find("--kernel"), std::string::npos) << bad.err;
+  const CommandResult size = run(base() + " -o " + (kDir / "bad.png").string() + " --kernel preintegrated --preint-size 1");
+  EXPECT_NE(size.code, 0);
+  EXPECT_NE(size.err.find("--preint-size"), std::string::npos) << size.err;
+  EXPECT_FALSE(fs::exists(kDir / "bad.png"));
+}

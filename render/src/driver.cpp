@@ -3,7 +3,10 @@
 // One rank renders everything. With N >= 2 ranks, rank 0 hosts: it hands out one tile at a time
 // to whichever worker asks (paper §4: self-scheduling) and assembles the image; workers open the
 // container with independent MPI-IO and read only the meta-cells their tiles need. A tile's pixels
-// do not depend on which rank renders it, so the image is the same for every N.
+// do not depend on which rank renders it, so the image is the same for every N. `--schedule static`
+// fixes the assignment instead: tile k goes to worker 1 + k mod (N - 1) (round-robin, which spreads
+// the costly middle of the picture over the workers better than contiguous blocks would); the
+// request/answer exchange is the same, only the host's choice of tile differs.
 #include <sys/resource.h>
 
 #include <CLI/CLI.hpp>
@@ -33,6 +36,8 @@ constexpr int kHeader = 13;  // doubles before the pixels in a tile result
 struct Options {
   std::string input, output, field, tf = "grayscale-ramp", size = "512x512", tiles = "16x16", camera_file;
   std::string background = "0,0,0", float_output, stats_output;
+  std::string kernel = "exact", schedule = "dynamic";
+  int preint_size = 256;
   std::string test_fault;  // tests only: "kill" or "throw" in worker rank 1 after its first tile
   double azimuth = 0, elevation = 0, zoom = 1, cutoff = 0.999, opacity_scale = 1;
   int views = 1, cache_mb = 128;
@@ -77,6 +82,7 @@ struct Job {
   std::size_t field = 0;
   TransferFunction tf;
   std::vector<Camera> cameras;
+  bool static_schedule = false;
 };
 
 Job prepare_job(const Options& opt, const format::ContainerReader& reader) {
@@ -88,6 +94,11 @@ Job prepare_job(const Options& opt, const format::ContainerReader& reader) {
   job.render.face_sweep = !opt.tet_clip;
   job.render.skip_invisible = !opt.read_invisible;
   job.render.cache_bytes = static_cast<std::size_t>(opt.cache_mb) << 20;
+  job.render.kernel = parse_kernel(opt.kernel);
+  if (opt.preint_size < 2 || opt.preint_size > PreintegrationTable::kMaxSize)
+    throw RenderError("--preint-size: expected 2.." + std::to_string(PreintegrationTable::kMaxSize));
+  job.render.preint_size = opt.preint_size;
+  job.static_schedule = opt.schedule == "static";
   job.background = parse_background(opt.background);
   const auto& info = reader.info();
   if (info.fields.empty()) throw RenderError(opt.input + ": the container has no point field");
@@ -179,11 +190,34 @@ double peak_rss_bytes() {
   return 1024.0 * static_cast<double>(usage.ru_maxrss);  // Linux: kilobytes
 }
 
+// The next tile for `worker`, or -1 when it has none left. Dynamic: the next unassigned tile;
+// static: the next of its own round-robin share (tiles worker - 1, worker - 1 + workers, ...).
+class TileSchedule {
+ public:
+  TileSchedule(int tiles, int workers, bool fixed)
+      : tiles_(tiles), workers_(workers), fixed_(fixed), next_(static_cast<std::size_t>(workers) + 1, 0) {
+    for (int w = 1; w <= workers; ++w) next_[static_cast<std::size_t>(w)] = w - 1;
+  }
+  int next(int worker) {
+    int& k = fixed_ ? next_[static_cast<std::size_t>(worker)] : next_[0];
+    if (k >= tiles_) return -1;
+    const int tile = k;
+    k += fixed_ ? workers_ : 1;
+    return tile;
+  }
+
+ private:
+  int tiles_, workers_;
+  bool fixed_;
+  std::vector<int> next_;  // [0]: the shared counter; [w]: worker w's next own tile
+};
+
 // Host side of one view: hand out tiles, collect results, then release the workers.
 Image host_view(const Job& job, int ranks, std::vector<TileRecord>& records) {
   const std::vector<Tile> tiles = make_tiles(job.width, job.height, job.render.tiles_x, job.render.tiles_y);
   Image image = blank(job.width, job.height);
-  int next = 0, released = 0;
+  TileSchedule schedule(static_cast<int>(tiles.size()), ranks - 1, job.static_schedule);
+  int released = 0;
   std::vector<double> message;
   while (released < ranks - 1) {
     const MPI_Status status = probe_politely(MPI_ANY_SOURCE, kTagRequest);
@@ -197,7 +231,7 @@ Image host_view(const Job& job, int ranks, std::vector<TileRecord>& records) {
       copy_tile(r.box, pixels.data(), image);
       records.push_back(r);
     }
-    int assign = next < int(tiles.size()) ? next++ : -1;
+    int assign = schedule.next(status.MPI_SOURCE);
     if (assign < 0) ++released;
     MPI_Send(&assign, 1, MPI_INT, status.MPI_SOURCE, kTagAssign, MPI_COMM_WORLD);
   }
@@ -275,6 +309,10 @@ void write_stats(const Job& job, const std::vector<TileRecord>& records, const n
   j["algorithm"] = job.opt.reference ? "reference ray caster"
                    : job.render.face_sweep ? "meta-cell sweep, ZSweep face crossings"
                                            : "meta-cell sweep, per-tet ray clipping";
+  j["kernel"] = job.opt.reference ? "exact" : kernel_name(job.render.kernel);
+  if (!job.opt.reference && job.render.kernel == IntegrationKernel::preintegrated)
+    j["preint_size"] = job.render.preint_size;
+  j["schedule"] = ranks >= 2 && !job.opt.reference ? job.opt.schedule : "serial";
   j["opacity_cutoff"] = job.render.opacity_cutoff;
   j["opacity_scale"] = job.opt.opacity_scale;
   j["skip_invisible"] = job.render.skip_invisible;
@@ -343,6 +381,16 @@ void add_options(CLI::App& app, Options& o) {
   app.add_flag("--alpha", o.alpha, "write RGBA PNG (unpremultiplied) instead of RGB over the background");
   app.add_flag("--reference", o.reference, "slow reference ray caster (rank 0 only)");
   app.add_flag("--tet-clip", o.tet_clip, "clip rays against whole tets instead of ZSweep's face crossings");
+  app.add_option("--kernel", o.kernel,
+                 "segment integral: exact (default), midpoint (homogeneous at the midpoint scalar) or preintegrated "
+                 "(a --preint-size squared table; the reference always uses exact)")
+      ->check(CLI::IsMember({"exact", "midpoint", "preintegrated"}));
+  app.add_option("--preint-size", o.preint_size, "pre-integration table samples per scalar axis (default 256)")
+      ->check(CLI::Range(2, PreintegrationTable::kMaxSize));
+  app.add_option("--schedule", o.schedule,
+                 "tiles to workers: dynamic (default, self-scheduling: the next tile to whoever asks) or static "
+                 "(round-robin: tile k to worker 1 + k mod workers)")
+      ->check(CLI::IsMember({"dynamic", "static"}));
   app.add_flag("--force", o.force, "replace existing outputs");
   app.add_option("--test-worker-fault", o.test_fault, "tests only")->group("")->check(CLI::IsMember({"kill", "throw"}));
 }

@@ -262,7 +262,8 @@ ProjectedBox project_box(const format::Bounds& b, const View& view) {
 
 SweepScene::SweepScene(format::ContainerReader& reader, std::size_t field, const TransferFunction& tf,
                        const RenderOptions& options)
-    : reader_(reader), field_(field), tf_(tf), options_(options) {
+    : reader_(reader), field_(field), tf_(tf), options_(options),
+      integrator_(tf, options.kernel, options.preint_size) {
   const auto& table = reader.table();
   visible_.assign(table.size(), 0);
   registered_.assign(table.size(), 0);

@@ -125,6 +125,8 @@ class SweepScene {
   const TileGrid& grid() const { return grid_; }
   const TransferFunction& tf() const { return tf_; }
   const RenderOptions& options() const { return options_; }
+  // The render's segment kernel, chosen once here.
+  const SegmentIntegrator& integrator() const { return integrator_; }
   // The visible meta-cells overlapping the tile, by nearest depth (then id); counts into stats.
   std::vector<SweepEvent> candidates(const Tile& tile, TileStats& stats) const;
   // The meta-cell ready for this view, read from the file only if not kept.
@@ -143,6 +145,7 @@ class SweepScene {
   std::size_t field_;
   const TransferFunction& tf_;
   RenderOptions options_;
+  SegmentIntegrator integrator_;
   std::optional<View> view_;
   TileGrid grid_;
   std::uint64_t serial_ = 0;

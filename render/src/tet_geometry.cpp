@@ -101,10 +101,11 @@ bool clip_ray(const PreparedTet& tet, const Vec3& origin, const Vec3& direction,
   return true;
 }
 
-bool composite(const TransferFunction& tf, const Fragment* begin, const Fragment* end, double cutoff, PixelSum& pixel) {
+bool composite(const SegmentIntegrator& integrate, const Fragment* begin, const Fragment* end, double cutoff,
+               PixelSum& pixel) {
   for (const Fragment* f = begin; f != end; ++f) {
     if (pixel.alpha >= cutoff) return true;
-    pixel.add(integrate_segment(tf, f->s_in, f->s_out, f->length));
+    pixel.add(integrate(f->s_in, f->s_out, f->length));
   }
   return pixel.alpha >= cutoff;
 }

@@ -52,7 +52,8 @@ format::MetaCell read_counted(format::ContainerReader& reader, std::int64_t id, 
 // Copies a tile's composited pixels (row-major within the tile) into the image.
 void store_tile(const Tile& tile, const std::vector<PixelSum>& sums, Image& image);
 
-bool composite(const TransferFunction& tf, const Fragment* begin, const Fragment* end, double cutoff, PixelSum& pixel);
+bool composite(const SegmentIntegrator& integrate, const Fragment* begin, const Fragment* end, double cutoff,
+               PixelSum& pixel);
 
 // A meta-cell to read when the sweep reaches `near_depth`.
 struct SweepEvent {

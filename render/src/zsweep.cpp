@@ -112,7 +112,7 @@ class TileBuffer {
   }
 
   // Composites, per pixel, the fragments that start in front of `front`. True if any did.
-  bool composite_front(const TransferFunction& tf, double front, double cutoff) {
+  bool composite_front(const SegmentIntegrator& integrate, double front, double cutoff) {
     bool any = false;
     for (std::size_t i = 0; i < lists_.size(); ++i) {
       auto& list = lists_[i];
@@ -121,7 +121,7 @@ class TileBuffer {
       const auto end = std::partition_point(list.begin(), list.end(), [&](const detail::Fragment& f) { return f.t_in < front; });
       if (end == list.begin()) continue;
       any = true;
-      if (detail::composite(tf, list.data(), list.data() + (end - list.begin()), cutoff, sums_[i])) {
+      if (detail::composite(integrate, list.data(), list.data() + (end - list.begin()), cutoff, sums_[i])) {
         done_[i] = 1;
         --remaining_;
         list = {};
@@ -177,8 +177,9 @@ std::vector<Tile> make_tiles(int width, int height, int tiles_x, int tiles_y) {
 namespace {
 
 // The tet-clipping alternative (--tet-clip): reads every meta-cell again for each tile.
-void render_tile_clipped(format::ContainerReader& reader, std::size_t field, const TransferFunction& tf, const View& view,
-                         const Tile& tile, const RenderOptions& options, Image& image, TileStats& stats) {
+void render_tile_clipped(format::ContainerReader& reader, std::size_t field, const TransferFunction& tf,
+                         const SegmentIntegrator& integrate, const View& view, const Tile& tile,
+                         const RenderOptions& options, Image& image, TileStats& stats) {
   if (tile.x1 <= tile.x0 || tile.y1 <= tile.y0) return;
   const std::vector<Candidate> candidates = visible_candidates(reader, field, tf, view, tile, options.skip_invisible, stats);
   TileBuffer buffer(view, tile);
@@ -186,7 +187,7 @@ void render_tile_clipped(format::ContainerReader& reader, std::size_t field, con
   std::vector<detail::PreparedTet> tets;
   for (const Candidate& c : candidates) {
     auto start = Clock::now();
-    if (buffer.composite_front(tf, c.near_depth, options.opacity_cutoff)) ++stats.compositing_passes;
+    if (buffer.composite_front(integrate, c.near_depth, options.opacity_cutoff)) ++stats.compositing_passes;
     stats.seconds_composite += seconds_since(start);
     if (buffer.all_done()) {
       stats.terminated_early = true;
@@ -200,7 +201,7 @@ void render_tile_clipped(format::ContainerReader& reader, std::size_t field, con
     stats.seconds_project += seconds_since(start);
   }
   const auto start = Clock::now();
-  if (buffer.composite_front(tf, std::numeric_limits<double>::infinity(), options.opacity_cutoff)) ++stats.compositing_passes;
+  if (buffer.composite_front(integrate, std::numeric_limits<double>::infinity(), options.opacity_cutoff)) ++stats.compositing_passes;
   stats.seconds_composite += seconds_since(start);
   buffer.store(image);
 }
@@ -231,7 +232,8 @@ Tile TileRenderer::tile(std::size_t index) const { return state_->scene.grid().t
 void TileRenderer::render(std::size_t index, Image& image, TileStats& stats) {
   detail::SweepScene& scene = state_->scene;
   if (scene.options().face_sweep) return detail::sweep_faces(scene, index, image, stats);
-  render_tile_clipped(scene.reader(), scene.field(), scene.tf(), scene.view(), tile(index), scene.options(), image, stats);
+  render_tile_clipped(scene.reader(), scene.field(), scene.tf(), scene.integrator(), scene.view(), tile(index),
+                      scene.options(), image, stats);
 }
 
 void render_tile(format::ContainerReader& reader, std::size_t field, const TransferFunction& tf, const View& view,

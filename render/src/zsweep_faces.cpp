@@ -178,13 +178,13 @@ class FaceBuffer {
     const auto final_end = std::partition_point(list.begin(), list.end(), [&](const Crossing& c) { return c.t < front; });
     const std::size_t k = static_cast<std::size_t>(final_end - list.begin());
     if (k < 2) return false;
-    const TransferFunction& tf = scene.tf();
+    const SegmentIntegrator& integrate = scene.integrator();
     const double cutoff = scene.options().opacity_cutoff;
     bool finished = false;
     for (std::size_t j = 0; j + 1 < k && !finished; ++j) {
       if (sums_[i].alpha >= cutoff) finished = true;
       else if (!list[j].exit && !zero_.covers(list[j].s, list[j + 1].s))  // invisible: adds exactly nothing
-        sums_[i].add(integrate_segment(tf, list[j].s, list[j + 1].s, (list[j + 1].t - list[j].t) * norm_[i]));
+        sums_[i].add(integrate(list[j].s, list[j + 1].s, (list[j + 1].t - list[j].t) * norm_[i]));
     }
     if (finished || sums_[i].alpha >= cutoff) {
       done_[i] = 1;

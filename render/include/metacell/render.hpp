@@ -67,6 +67,57 @@ Segment integrate_linear(double length, double tau_front, double tau_back, const
 // The scalar is linear from s_front to s_back; split at every control point crossed.
 Segment integrate_segment(const TransferFunction& tf, double s_front, double s_back, double length);
 
+// The cheap approximation: the segment taken as homogeneous at the scalar of its midpoint.
+Segment integrate_midpoint(const TransferFunction& tf, double s_front, double s_back, double length);
+
+// A pre-integration table over (s_front, s_back) (src/preintegration.cpp says what it approximates).
+class PreintegrationTable {
+ public:
+  // `size` samples per scalar axis over the transfer function's control points (2..kMaxSize).
+  PreintegrationTable(const TransferFunction& tf, int size);
+  static constexpr int kMaxSize = 2048;
+  int size() const { return size_; }
+  Segment lookup(double s_front, double s_back, double length) const;
+
+ private:
+  // Means over the scalar interval [s_i, s_j] (the point values when i == j), attenuation divided
+  // by tau_scale_ so that floats neither overflow nor lose range.
+  struct Entry {
+    float tau;           // mean attenuation
+    float tau_color[3];  // mean of attenuation x colour
+  };
+  int size_ = 0;
+  double lo_ = 0, hi_ = 0, step_ = 1, tau_scale_ = 1;
+  Vec3 color_lo_{}, color_hi_{};
+  double tau_lo_ = 0, tau_hi_ = 0;
+  std::vector<Entry> entries_;  // size_ x size_, row = s_front index
+};
+
+// Which segment kernel a render integrates with: chosen once per render, not per segment.
+enum class IntegrationKernel { exact, midpoint, preintegrated };
+// "exact", "midpoint", "preintegrated"; parse throws RenderError for anything else.
+IntegrationKernel parse_kernel(const std::string& name);
+const char* kernel_name(IntegrationKernel kernel);
+
+class SegmentIntegrator {
+ public:
+  SegmentIntegrator(const TransferFunction& tf, IntegrationKernel kernel, int preint_size);
+  IntegrationKernel kernel() const { return kernel_; }
+  Segment operator()(double s_front, double s_back, double length) const {
+    switch (kernel_) {
+      case IntegrationKernel::midpoint: return integrate_midpoint(*tf_, s_front, s_back, length);
+      case IntegrationKernel::preintegrated: return table_->lookup(s_front, s_back, length);
+      case IntegrationKernel::exact: break;
+    }
+    return integrate_segment(*tf_, s_front, s_back, length);
+  }
+
+ private:
+  const TransferFunction* tf_;
+  IntegrationKernel kernel_;
+  std::shared_ptr<const PreintegrationTable> table_;  // preintegrated only
+};
+
 // 1 - Psi, Psi - zeta and zeta for a = D tau_f, b = D tau_b (REFERENCES §4), all without cancellation.
 struct PsiTerms {
   double one_minus_psi = 0;
@@ -164,6 +215,10 @@ struct RenderOptions {
   // A TileRenderer keeps read meta-cells (faces, and per view their projection binned into tiles)
   // up to about this many bytes, so tiles and views sharing a meta-cell read and project it once.
   std::size_t cache_bytes = std::size_t{128} << 20;
+  // The segment kernel (exact: the closed forms and quadrature of src/ray_integral.cpp) and the
+  // pre-integration table's samples per scalar axis.
+  IntegrationKernel kernel = IntegrationKernel::exact;
+  int preint_size = 256;
 };
 
 struct Tile {
@@ -213,8 +268,9 @@ void render_tile(format::ContainerReader& reader, std::size_t field, const Trans
 // All tiles in one process.
 Image render_tiles(format::ContainerReader& reader, std::size_t field, const TransferFunction& tf,
                    const View& view, const RenderOptions& options, TileStats& stats);
-// Obviously correct and slow: every pixel's ray against every tet (bounding-box culled).
+// Obviously correct and slow: every pixel's ray against every tet (bounding-box culled), always
+// with the exact kernel. `threads` = 0: one per core; the image does not depend on it.
 Image render_reference(format::ContainerReader& reader, std::size_t field, const TransferFunction& tf,
-                       const View& view);
+                       const View& view, unsigned threads = 0);
 
 }  // namespace metacell::render
