@@ -1,7 +1,8 @@
 """Stage 5: error against run time.
 
 Rendering (B0, view 0): RMSE against `--reference` at the same size vs cold seconds, varying the knobs
-metacell-render exposes (image size, tile size, --opacity-cutoff, --tet-clip); VTK's mappers (and the
+metacell-render exposes (image size, tile size, --opacity-cutoff, --tet-clip, --kernel exact / midpoint /
+preintegrated with --preint-size); VTK's mappers (and the
 ray caster's integrators) as points. Isosurfacing: the synthetic sphere Radius = 0.6 on synthetic:N,
 area against 4 pi r^2 and max | |p| - r | against seconds as N grows, VTK on the same tets beside it.
 """
@@ -14,7 +15,19 @@ from util import mpi, run, summary, vtk
 def base(ctx):
     """The setting the other knobs are varied around. Every tile projects all the tets of the meta-cells
     it overlaps, so the tile count, not the pixel count, sets the cost: 4x4 tiles keep the sweep cheap."""
-    return {"size": 128 if ctx.quick else 256, "tiles": "4x4", "cutoff": 0.999}
+    return {"size": 128 if ctx.quick else 256, "tiles": "4x4", "cutoff": 0.999, "kernel": "exact"}
+
+
+def kernel_variants(ctx):
+    """The integration kernel: exact (the default), midpoint, and pre-integration tables of a few sizes."""
+    tables = [32, 256] if ctx.quick else [16, 64, 256, 1024]
+    v = [("kernel", {"kernel": "exact"}), ("kernel", {"kernel": "midpoint"})]
+    return v + [("kernel", {"kernel": "preintegrated", "preint_size": n}) for n in tables]
+
+
+def kernel_label(o):
+    k = o.get("kernel", "exact")
+    return "preint %d" % o["preint_size"] if k == "preintegrated" else k
 
 
 def render_variants(ctx):
@@ -23,6 +36,7 @@ def render_variants(ctx):
     v += [("tiles", {"tiles": t}) for t in (["1x1", "8x8"] if ctx.quick else ["1x1", "2x2", "8x8", "16x16"])]
     v += [("opacity cutoff", {"cutoff": c}) for c in ([0.9] if ctx.quick else [0.9, 0.99, 1.0])]
     v += [("tet clip", {"tet_clip": True})]
+    v += kernel_variants(ctx)
     if not ctx.quick:
         v.append(("renderer defaults", {"size": 512, "tiles": "16x16"}))
     return v
@@ -35,7 +49,11 @@ def render_point(ctx, knob, opts, refs):
     extra = ["--tiles", o["tiles"], "--opacity-cutoff", repr(o["cutoff"])]
     if o.get("tet_clip"):
         extra.append("--tet-clip")
-    tag = "et_%s_%d_%s_%g%s" % ("B0", o["size"], o["tiles"], o["cutoff"], "_clip" if o.get("tet_clip") else "")
+    extra += ["--kernel", o["kernel"]]
+    if o["kernel"] == "preintegrated":
+        extra += ["--preint-size", str(o["preint_size"])]
+    tag = "et_%s_%d_%s_%g%s_%s" % ("B0", o["size"], o["tiles"], o["cutoff"], "_clip" if o.get("tet_clip") else "",
+                                   kernel_label(o).replace(" ", ""))
     walls = []
     reps = 1 if o["tiles"] == "16x16" else min(2, ctx.repeats)  # the expensive points are run once
     for k in range(reps):
@@ -43,7 +61,7 @@ def render_point(ctx, knob, opts, refs):
         walls.append(wall)
     err = rb.compare(ctx, pfms[0], refs[o["size"]]["pfm"])
     return {"knob": knob, "options": o, "wall": summary(walls), "render_seconds": st["phases_seconds"].get("render"),
-            "rmse_255": err["rmse_255"], "max_abs_255": err["max_abs_255"]}
+            "kernel": st.get("kernel"), "rmse_255": err["rmse_255"], "max_abs_255": err["max_abs_255"]}
 
 
 def bench_render(ctx):

@@ -1,8 +1,8 @@
 """bench/run: metacell against VTK 9.1 in one run; writes bench/RESULTS.md and bench/plots/*.png.
 
 Stages (each failure is recorded in RESULTS.md and the next stage still runs):
-  ingest   B0, B1 (, B2) ingest time + peak RSS beside VTK reading the VTU written by VTK
-  iso      quantile isosurfaces, metacell-query -np 2 vs vtkContour3DLinearGrid; 1 vs 2 workers
+  ingest   B0, B1, LOX (, B2; B3 once, cached) ingest time + peak RSS beside VTK reading the VTU written by VTK
+  iso      quantile isosurfaces (cold and warm), metacell-query -np 2 vs vtkContour3DLinearGrid; 1 vs 2 workers
   render   512x512 views, metacell-render -np 2 vs VTK's three mappers, errors against --reference
   errtime  error against run time (render knobs, synthetic sphere refinement)
   scaling  trace-driven simulation of self-scheduling for 4..1024 workers
@@ -26,7 +26,10 @@ import scaling_report  # noqa: E402
 from util import Context, run  # noqa: E402
 
 STAGES = ["ingest", "iso", "render", "errtime", "scaling"]
-SHARE = {"ingest": 0.17, "iso": 0.33, "render": 0.30, "errtime": 0.18, "scaling": 0.02}  # of the budget
+# Shares of the budget (cumulative deadlines: what a stage leaves over goes to the next). Measured on this
+# machine (Dec 2026): ingest B0-B2 + LOX ~100 s, B3 once ~160 s (cached after); iso ~300-400 s; render with
+# six views on four meshes and VTK's mappers the most; errtime ~300 s; the simulation a few seconds.
+SHARE = {"ingest": 0.20, "iso": 0.28, "render": 0.32, "errtime": 0.18, "scaling": 0.02}
 STEP_PREFIXES = {"ingest": ("ingest", "verify"), "iso": ("isosurface",), "render": ("render", "reference",
                  "metacell-render", "VTK"), "errtime": ("error-vs-time", "sphere"), "scaling": ("scaling",)}
 
@@ -59,24 +62,34 @@ def configure(ctx):
     ctx.repeats = a.repeats or (2 if ctx.quick else 3)
     ctx.scaling_repeats = 1 if ctx.quick else ctx.repeats
     if ctx.quick:
-        ctx.datasets = ["B0", "B1"]
-        ctx.iso_datasets = ["B1"]
-        ctx.render_datasets = ["B0"]
-        ctx.render_views = {"B0": 1}
+        ctx.datasets = ["B0", "B1", "LOX"]
+        ctx.memory_datasets = []  # B3: the full mode only
+        ctx.iso_datasets = ["LOX", "B1"]
+        ctx.scaling_dataset = "B1"
+        ctx.render_datasets = ["B0", "LOX"]
+        ctx.render_views = {"B0": 1, "LOX": 1}
+        ctx.reference_views = {"B0": 1, "LOX": 1}
         ctx.zsweep_views = {}  # ~20 s a frame: the full mode only
         ctx.render_size = 128
-        # Every tile projects all tets of the meta-cells it overlaps: 16x16 tiles cost ~1 min a frame on
-        # B0 on this machine whatever the image size, so the quick mode renders with 4x4.
-        ctx.render_extra = ["--tiles", "4x4"]
+        ctx.render_extra = []  # the renderer's default tiles (16x16) cost little since its face cache
+        ctx.iso_reserve = 0.0
+        ctx.render_reserve = 10.0
         ctx.reserve = 20.0
     else:
-        ctx.datasets = ["B0", "B1", "B2"]
-        ctx.iso_datasets = ["B2"]
-        ctx.render_datasets = ["B0", "B1", "B2"]
-        ctx.render_views = {"B0": 6, "B1": 6, "B2": 6}
+        ctx.datasets = ["B0", "B1", "B2", "LOX"]
+        ctx.memory_datasets = ["B3"]  # ingest, one all-five query and one view for the memory plot
+        ctx.iso_datasets = ["LOX", "B2"]
+        ctx.scaling_dataset = "B2"
+        ctx.render_datasets = ["B0", "LOX", "B1", "B2"]
+        ctx.render_views = {"B0": 6, "LOX": 6, "B1": 6, "B2": 6}
+        # The exact reference is slow (~11 s a view on B0, ~linear in the tets): every view on B0, view 0
+        # on LOX, B1 and B2 (skipped with a note when B0's rate predicts it does not fit).
+        ctx.reference_views = {"B0": 6, "LOX": 1, "B1": 1, "B2": 1}
         ctx.zsweep_views = {"B0": 2, "B1": 1}  # ~15 s a frame on B0: the first and one steady frame
         ctx.render_size = 512
         ctx.render_extra = []
+        ctx.iso_reserve = 90.0  # B3's all-five memory run after B2
+        ctx.render_reserve = 60.0  # kept for the datasets after the current one (B2, B3's one view)
         ctx.reserve = 120.0
 
 

@@ -35,7 +35,7 @@ def metacell_render(ctx, name, views, tag, np_=2, size=None, extra=()):
     size = size or (ctx.render_size, ctx.render_size)
     d = ctx.path("render", tag, "x")[:-2]
     prefix = os.path.join(d, "img")
-    args = [data.container(ctx, name), "--field", "Density", "--tf", ctx.tf, "--size", "%dx%d" % size,
+    args = [data.container(ctx, name), "--field", data.field(name), "--tf", data.tf(ctx, name), "--size", "%dx%d" % size,
             "--views", str(views), "-o", prefix + ".png", "--float", prefix + ".pfm",
             "--stats", os.path.join(d, "stats.json"), "--force"] + list(ctx.render_extra if not extra else extra)
     wall, ranks, _ = mpi(ctx, np_, ctx.tool("metacell-render"), args, tag)
@@ -57,7 +57,7 @@ def reference(ctx, name, views, size=None):
         pfms.append(prefix + ".pfm")
         if tag in res and os.path.exists(pngs[-1]) and os.path.exists(pfms[-1]):
             continue
-        cmd = [ctx.tool("metacell-render"), data.container(ctx, name), "--field", "Density", "--tf", ctx.tf,
+        cmd = [ctx.tool("metacell-render"), data.container(ctx, name), "--field", data.field(name), "--tf", data.tf(ctx, name),
                "--size", "%dx%d" % size, "--azimuth", repr(60.0 * k), "-o", pngs[-1], "--float", pfms[-1],
                "--reference", "--force"]
         wall, rss, _ = timed(cmd, ctx, tag)
@@ -71,7 +71,8 @@ def reference(ctx, name, views, size=None):
 def vtk_render(ctx, name, mapper, views, tag, size=None, integrator=None, timeout=None):
     size = size or (ctx.render_size, ctx.render_size)
     prefix = ctx.path("render", tag, "img")
-    args = ["render", data.vtu(ctx, name), "--mapper", mapper, "--tf", ctx.tf, "--views", str(views),
+    args = ["render", data.vtu(ctx, name), "--mapper", mapper, "--tf", data.tf(ctx, name), "--field", data.field(name),
+            "--views", str(views),
             "--width", str(size[0]), "--height", str(size[1]), "-o", prefix]
     if integrator:
         args += ["--integrator", integrator]
@@ -84,20 +85,30 @@ def frame_summary(frames):
     return {"first": frames[0], "steady": summary(frames[1:]) if len(frames) > 1 else None, "all": frames}
 
 
-def bench_metacell(ctx, name, views, refs_pfm, res, probe=None):
-    """Cold runs of all views in one process; `probe` is an already measured run."""
+def errors(ctx, images, refs):
+    """Errors of the views that have a reference (refs may cover fewer views than images)."""
+    if not refs:
+        return None
+    e = compare_views(ctx, images, refs)
+    e["views"] = min(len(images), len(refs))
+    return e
+
+
+def bench_metacell(ctx, name, views, refs_pfm, res, probe=None, keep=0.0):
+    """Cold runs of all views in one process; `probe` is an already measured run. Repeats only while they
+    leave `keep` seconds (the VTK peers' estimate) and the reserve for the later datasets."""
     rs = [probe] if probe else [metacell_render(ctx, name, views, "%s_mc_r0" % name)]
-    # More runs only on B0 and only while they leave the stage time for the VTK mappers.
-    while name == "B0" and len(rs) < ctx.repeats and ctx.stage_left() > 3 * rs[0][0]:
+    while len(rs) < ctx.repeats and ctx.stage_left() > max(3 * rs[0][0], ctx.render_reserve + keep + rs[0][0]):
         rs.append(metacell_render(ctx, name, views, "%s_mc_r%d" % (name, len(rs))))
     st = rs[-1][2]
     res["metacell"] = {"views": views, "wall": summary([r[0] for r in rs]),
                        "per_frame": summary([r[0] / views for r in rs]),
                        "worker_rss_mb": summary([r[1] for r in rs]),
                        "totals": st.get("totals"), "phases_seconds": st.get("phases_seconds"),
-                       "error": compare_views(ctx, rs[-1][4], refs_pfm)}
-    ctx.log("metacell-render %s: %.1f s cold for %d views, RMSE %.3g/255"
-            % (name, res["metacell"]["wall"]["median"], views, res["metacell"]["error"]["rmse_255"]["median"]))
+                       "error": errors(ctx, rs[-1][4], refs_pfm)}
+    e = res["metacell"]["error"]
+    ctx.log("metacell-render %s: %.1f s cold for %d views, RMSE %s/255" % (
+        name, res["metacell"]["wall"]["median"], views, "%.3g" % e["rmse_255"]["median"] if e else "-"))
 
 
 def bench_vtk_mapper(ctx, name, mapper, views, refs_png, res):
@@ -106,68 +117,72 @@ def bench_vtk_mapper(ctx, name, mapper, views, refs_png, res):
     wall, rss, out, pngs = vtk_render(ctx, name, mapper, views, "%s_vtk_%s" % (name, mapper), timeout=timeout)
     res.setdefault("vtk", {})[mapper] = {"views": views, "wall": wall, "rss_mb": rss,
                                          "read_seconds": out["read_seconds"], "frames": frame_summary(out["frames"]),
-                                         "error": compare_views(ctx, pngs, refs_png)}
+                                         "error": errors(ctx, pngs, refs_png)}
     f = res["vtk"][mapper]["frames"]
-    ctx.log("VTK %s %s: first frame %.2f s, steady %s s, RMSE %.3g/255" % (
+    e = res["vtk"][mapper]["error"]
+    ctx.log("VTK %s %s: first frame %.2f s, steady %s s, RMSE %s/255" % (
         mapper, name, f["first"], "%.2f" % f["steady"]["median"] if f["steady"] else "-",
-        res["vtk"][mapper]["error"]["rmse_255"]["median"]))
+        "%.3g" % e["rmse_255"]["median"] if e else "-"))
 
 
-def guarded(ctx, what, estimate, fn):
-    """Run fn unless its estimated seconds exceed what is left of the budget (then say so)."""
-    if ctx.stage_left() < 0 or (estimate is not None and estimate > ctx.stage_left()):
-        ctx.note("skipped %s: estimated %s s, %.0f s of the stage's budget left"
-                 % (what, "%.0f" % estimate if estimate is not None else "?", ctx.stage_left()))
-        return
+def guarded(ctx, what, estimate, fn, reserve=0.0):
+    """Run fn unless its estimated seconds exceed what is left of the budget less `reserve` (then say so)."""
+    left = ctx.stage_left() - reserve
+    if left < 0 or (estimate is not None and estimate > left):
+        ctx.note("skipped %s: estimated %s s, %.0f s of the stage's budget left%s"
+                 % (what, "%.0f" % estimate if estimate is not None else "?", left,
+                    " (after %.0f s kept for the later datasets)" % reserve if reserve else ""))
+        return False
     try:
         fn()
     except Exception as e:
         ctx.error(what, str(e))
     ctx.save()
+    return True
 
 
 def bench_dataset(ctx, name, b0, res):
-    """Reference, metacell and the VTK mappers on one mesh. b0 holds B0's seconds per frame per tet
-    (filled on B0), used to predict what fits on the larger meshes."""
+    """Reference, metacell and the VTK mappers on one mesh. b0 holds the seconds per frame per tet of the
+    last mesh each renderer ran on (B0 first), used to predict what fits on the next, larger meshes
+    (linear in the tets: pessimistic, the reference went from 5 s on B0 to 11 s on B1 here)."""
     cells = data.meta(ctx, name)["cells"]
+    reserve = ctx.render_reserve if name != ctx.render_datasets[-1] else 0.0
 
     def est(kind, v):
         return b0[kind] * cells * v if kind in b0 else None
 
-    # One view first: a probe for the budget, the view-0 reference, and (on B0) the 1-worker point.
-    refs = {}
-
-    def ref0():
-        refs["png"], refs["pfm"], refs["info"] = reference(ctx, name, 1)
-    guarded(ctx, "reference %s view 0" % name, est("reference", 1), ref0)
-    if "png" not in refs:
-        return
+    # One view first: a probe for the budget and (on B0) the 1-worker point.
     probe = {}
 
     def run_probe():
         probe["run"] = metacell_render(ctx, name, 1, "%s_mc_probe" % name)
-    guarded(ctx, "metacell-render %s view 0" % name, est("metacell", 1), run_probe)
+    guarded(ctx, "metacell-render %s view 0" % name, est("metacell", 1), run_probe, reserve)
     if "run" not in probe:
         return
-    t_ref, t_mc = refs["info"]["wall"], probe["run"][0]
-    if name == "B0":
-        b0["reference"], b0["metacell"] = t_ref / cells, t_mc / cells
+    t_mc = probe["run"][0]
+    b0["metacell"] = t_mc / cells
     views = ctx.render_views.get(name, 1)
     if views > 1:
-        need = (views - 1) * t_ref + views * t_mc + sum(est("vtk_" + m, views) or 0 for m in ("raycast", "pt"))
-        if need > ctx.stage_left():
-            ctx.note("render %s: %d views predicted to take %.0f s more, %.0f s of the stage left: one view"
-                     % (name, views, need, ctx.stage_left()))
+        need = views * t_mc + sum(est("vtk_" + m, views) or 0 for m in ("raycast", "pt"))
+        if need > ctx.stage_left() - reserve:
+            ctx.note("render %s: %d views predicted to take %.0f s, %.0f s of the stage left: one view"
+                     % (name, views, need, ctx.stage_left() - reserve))
             views = 1
-    if views > 1:
-        guarded(ctx, "reference %s views 1..%d" % (name, views - 1), None,
-                lambda: refs.update(zip(("png", "pfm", "info"), reference(ctx, name, views))))
-        if len(refs["png"]) < views:
-            views = 1
-    res["reference"] = refs["info"]
+    # The exact reference (slow): every view on the small meshes, view 0 only on the large ones.
+    ref_views = min(views, ctx.reference_views.get(name, 1))
+    refs = {"png": [], "pfm": []}
+
+    def run_refs():
+        refs["png"], refs["pfm"], refs["info"] = reference(ctx, name, ref_views)
+    if guarded(ctx, "reference %s views 0..%d" % (name, ref_views - 1), est("reference", ref_views), run_refs,
+               reserve) and "info" in refs:
+        b0["reference"] = refs["info"]["wall"] / ref_views / cells
+    if "info" in refs:
+        res["reference"] = refs["info"]
     res["size"] = ctx.render_size
+    keep = sum(est("vtk_" + m, views) or 0 for m in ("raycast", "pt"))
     guarded(ctx, "metacell-render %s" % name, None,
-            lambda: bench_metacell(ctx, name, views, refs["pfm"], res, None if views > 1 else probe["run"]))
+            lambda: bench_metacell(ctx, name, views, refs["pfm"], res, None if views > 1 else probe["run"], keep))
     for mapper in ("raycast", "pt", "zsweep"):
         v = min(views, ctx.zsweep_views.get(name, 0)) if mapper == "zsweep" else views
         if mapper == "zsweep" and name != "B0" and ctx.zsweep_views.get(name, 0):
@@ -175,11 +190,29 @@ def bench_dataset(ctx, name, b0, res):
         if v == 0:
             continue
         guarded(ctx, "VTK %s on %s" % (mapper, name), est("vtk_" + mapper, v),
-                lambda: bench_vtk_mapper(ctx, name, mapper, v, refs["png"][:v], res))
-        if name == "B0" and mapper in res.get("vtk", {}):
+                lambda: bench_vtk_mapper(ctx, name, mapper, v, refs["png"][:v], res), reserve)
+        if mapper in res.get("vtk", {}):
             b0["vtk_" + mapper] = res["vtk"][mapper]["wall"] / v / cells
     if name == "B0" and not ctx.quick:
-        guarded(ctx, "render scaling (2 workers)", 1.5 * t_mc, lambda: bench_scaling(ctx, name, probe["run"]))
+        guarded(ctx, "render scaling (2 workers)", 1.5 * t_mc, lambda: bench_scaling(ctx, name, probe["run"]),
+                reserve)
+
+
+def memory_only(ctx, name, b2):
+    """One view once on a mesh only the memory plot uses (B3): the worker's peak RSS."""
+    res = ctx.results["render"].setdefault(name, {})
+    cells = data.meta(ctx, name).get("cells")
+    if not cells or not os.path.exists(data.container(ctx, name)):
+        ctx.note("render memory run %s: no container (its ingest was skipped or failed)" % name)
+        return
+    m = b2.get("metacell")
+    est = m["per_frame"]["median"] * 8 if m else None
+
+    def go():
+        wall, rss, st, _, _ = metacell_render(ctx, name, 1, "%s_mem" % name)
+        res["memory_run"] = {"wall": wall, "worker_rss_mb": rss, "views": 1, "totals": st.get("totals")}
+        ctx.log("render memory run %s: %.1f s, worker %.0f MB" % (name, wall, rss))
+    guarded(ctx, "render memory run %s (one view)" % name, est, go)
 
 
 def bench(ctx):
@@ -191,12 +224,15 @@ def bench(ctx):
         if not data.meta(ctx, name).get("cells"):
             ctx.error("render " + name, "no mesh (ingest failed)")
             continue
-        bench_dataset(ctx, name, b0, res)
+        try:
+            bench_dataset(ctx, name, b0, res)
+        except Exception as e:
+            ctx.error("render " + name, str(e))
         ctx.save()
+    for name in ctx.memory_datasets:
+        memory_only(ctx, name, ctx.results["render"].get("B2", {}))
     if ctx.quick:
         ctx.note("render: 1 vs 2 workers is measured in the full mode only")
-
-
 def bench_scaling(ctx, name, first):
     """1 worker (the probe run) vs 2 workers on B0, one view (the renderer has one schedule: dynamic tiles)."""
     out = []

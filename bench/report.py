@@ -110,25 +110,40 @@ def summary_section(d, r):
             rs = [ratio(b["wall"], a["wall"]) for a, b in zip(s["metacell_per_iso"], s["vtk_per_iso"])]
             rows.append(["%s isosurface per isovalue ≥ 10× VTK, cold (issue 5)" % name,
                          "%.2f×–%.2f× (VTK / metacell)" % (min(rs), max(rs))])
+            ws = [ratio(b.get("warm"), a.get("warm")) for a, b in zip(s["metacell_per_iso"], s["vtk_per_iso"])]
+            if all(w is not None for w in ws):
+                rows.append(["%s isosurface per isovalue, warm (definition under the table)" % name,
+                             "%.2f×–%.2f× (VTK / metacell)" % (min(ws), max(ws))])
         if s.get("metacell_all") and s.get("vtk_all"):
             rows.append(["%s all five isovalues in one run ≥ 10× VTK (issue 5)" % name,
-                         "%.2f×" % ratio(s["vtk_all"]["wall"], s["metacell_all"]["wall"])])
+                         "%.2f× cold, %s warm" % (ratio(s["vtk_all"]["wall"], s["metacell_all"]["wall"]),
+                                                 rx(s["vtk_all"].get("warm"), s["metacell_all"].get("warm")))])
             rows.append(["%s worker peak RSS ≤ 64 MB + one meta-cell (issue 5)" % name,
-                         "%.0f MB" % med(s["metacell_all"]["worker_rss_mb"])])
+                         "%.0f MB (VTK contour process: %.0f MB)" % (med(s["metacell_all"]["worker_rss_mb"]),
+                                                                     med(s["vtk_all"]["rss_mb"]))])
     b0 = r.get("render", {}).get("B0", {})
     z = b0.get("vtk", {}).get("zsweep")
     if b0.get("metacell") and z:
         zf = z["frames"]["steady"]["median"] if z["frames"].get("steady") else z["frames"]["first"]
         rows.append(["B0 render ≥ 50× faster than VTK's ZSweep (issue 6)",
                      "%.2f× (VTK ZSweep frame / metacell cold per frame)" % (zf / b0["metacell"]["per_frame"]["median"])])
-    if b0.get("metacell"):
+    if b0.get("metacell") and b0["metacell"].get("error"):
         rows.append(["B0 render RMSE vs --reference ≤ 0.5/255, max ≤ 4/255 (issue 6)",
                      "%s / %s" % (fmt(b0["metacell"]["error"]["rmse_255"]["median"]), fmt(b0["metacell"]["error"]["max_abs_255"]))])
     b2 = r.get("render", {}).get("B2", {})
-    rows.append(["B2 render cold ≤ 1/3 of VTK's best steady frame; worker RSS ≤ 256 MB (issue 6)",
-                 "measured" if b2.get("metacell") else "not measured in this run (see Notes)"])
+    if b2.get("metacell"):
+        best = best_steady(b2)
+        rows.append(["B2 render cold ≤ 1/3 of VTK's best steady frame; worker RSS ≤ 256 MB (issue 6)",
+                     "cold per frame / best VTK steady frame: %s; worker %.0f MB" % (
+                         "%.2f" % (b2["metacell"]["per_frame"]["median"] / best) if best else "– (no VTK frame)",
+                         med(b2["metacell"]["worker_rss_mb"]))])
+    elif r.get("mode") != "quick":
+        rows.append(["B2 render cold ≤ 1/3 of VTK's best steady frame; worker RSS ≤ 256 MB (issue 6)",
+                     "not measured in this run (see Notes)"])
     sim = r.get("scaling_sim", {})
     for q in sim.get("checks", []):
+        if not q.get("acceptance", True):
+            continue
         rows.append(["simulation reproduces %d worker(s), %s, within 15 %% (issue 7)" % (q["workers"], q["schedule"]),
                      "total %+.0f %%, job phase %s" % (100 * q["error"], "%+.0f %%" % (100 * q["jobs_error"])
                                                       if "jobs_error" in q else "–")])
@@ -144,19 +159,32 @@ def data_section(d, r):
     for name in sorted(ds):
         i = ds[name]
         rep = ing.get(name, {}).get("report", {})
-        rows.append([name, fmt(i.get("cells")), fmt(i.get("points")), fmt(rep.get("duplication_ratio")),
+        quant = ", ".join("%.4g" % q for q in i.get("quantiles", []))
+        if i.get("quantiles_from"):
+            quant += " (%s's)" % i["quantiles_from"]
+        rows.append([name, i.get("field", ing.get(name, {}).get("field", "Density")), fmt(i.get("cells")),
+                     fmt(i.get("points")), fmt(rep.get("duplication_ratio")),
                      fmt(rep.get("metacells")), fmt((ing.get(name, {}).get("container_bytes") or 0) / 1e6),
-                     fmt((i.get("vtu_bytes") or 0) / 1e6),
-                     "%.4g–%.4g" % tuple(i["range"]) if "range" in i else "–",
-                     ", ".join("%.4g" % q for q in i.get("quantiles", []))])
+                     fmt((i.get("vtu_bytes") or 0) / 1e6) if i.get("vtu_bytes") else "no VTU",
+                     "%.4g–%.4g" % tuple(i["range"]) if i.get("range") else "–", quant])
     if rows:
         d("## Data", "",
-          "B0 = Blunt Fin (../shared/data, field Density), B1/B2 = `metacell ingest --refine 1/2`. NAME.vtu is "
-          "written by VTK 9.1 (vtkXMLUnstructuredGridWriter, appended, raw, uncompressed, UInt64 header) from "
-          "the container read with vtkHDFReader, the meta-cells' duplicated vertices welded back by "
-          "GlobalPointId, so VTK sees the same tets and distinct points.", "")
-        d.table(["data", "tets", "points", "vertex duplication", "meta-cells", "container MB", "VTU MB",
-                 "Density range", "10/30/50/70/90 % quantiles"], rows)
+          "B0 = Blunt Fin (../shared/data, field Density), B1/B2/B3 = `metacell ingest --refine 1/2/3`; LOX = LOX "
+          "post (../shared/data/postxyz.bin + postq.bin, Plot3D with IBlank), field Pressure (derived from Q: its "
+          "Density is constant). NAME.vtu is written by VTK 9.1 (vtkXMLUnstructuredGridWriter, appended, raw, "
+          "uncompressed, UInt64 header) from the container read with vtkHDFReader, the meta-cells' duplicated "
+          "vertices welded back by GlobalPointId, so VTK sees the same tets and distinct points. B3 (full mode) "
+          "has no VTU: it serves the memory plot only.", "")
+        d.table(["data", "field", "tets", "points", "vertex duplication", "meta-cells", "container MB", "VTU MB",
+                 "field range", "10/30/50/70/90 % quantiles"], rows)
+        tfs = [(n, ds[n]["tf"]) for n in sorted(ds) if ds[n].get("tf")]
+        for n, t in tfs:
+            d("Transfer function of %s: `%s`, the bench preset %s with its scalar control points moved "
+              "piecewise linearly (%s: Density → %s at %s), so that it sees %s's distribution as it sees "
+              "Blunt Fin's Density; colours and opacities per unit length unchanged. Used by metacell and VTK alike."
+              % (n, t["path"], os.path.basename(t["from"]), t.get("mapping", "linear from Density's range"),
+                 ds[n].get("field", "?"), ", ".join("%.4g→%.4g" % (a, b) for a, b in t.get("knots", [])),
+                 ds[n].get("field", "?")), "")
 
 
 def ingest_section(d, r, p):
@@ -173,12 +201,19 @@ def ingest_section(d, r, p):
         i = ing[name]
         if "wall" not in i:
             continue
-        rows.append([name, fmt(i["wall"]), fmt(i["rss_mb"]), fmt(i.get("vtk_read_seconds")),
-                     fmt(i.get("vtk_read_wall")), fmt(i.get("vtk_rss_mb")),
-                     "%.2f" % ratio(i["wall"], i["vtk_read_seconds"]) if i.get("vtk_read_seconds") else "–",
-                     i.get("verify", "–")])
+        if i.get("vtk_read_seconds"):
+            peer = [fmt(i.get("vtk_read_seconds")), fmt(i.get("vtk_read_wall")), fmt(i.get("vtk_rss_mb")),
+                    "%.2f" % ratio(i["wall"], i["vtk_read_seconds"]),
+                    "%.2f" % ratio(i["rss_mb"], i["vtk_rss_mb"])]
+        else:
+            pv = i.get("vtk_predicted", {})
+            peer = ["not measured" + (" (B2 × 8: ~%.0f s)" % pv["read_wall"] if pv else ""), "–",
+                    "– (B2 × 8: ~%.0f)" % pv["rss_mb"] if pv else "–", "–",
+                    "%.2f vs B2 × 8" % (med(i["rss_mb"]) / pv["rss_mb"]) if pv else "–"]
+        label = name + (" (cached run of %s)" % i.get("made", "?") if i.get("cached") else "")
+        rows.append([label, fmt(i["wall"]), fmt(i["rss_mb"])] + peer + [i.get("verify", "–")])
     d.table(["data", "ingest s", "ingest peak RSS MB", "VTK read s", "VTK process s", "VTK peak RSS MB",
-             "ingest / VTK read", "verify"], rows)
+             "ingest / VTK read", "ingest RSS / VTK RSS", "verify"], rows)
     names = [n for n in sorted(ing) if "wall" in ing[n] and ing[n].get("vtk_read_seconds")]
     if names:
         fig, ax = plt.subplots(figsize=(6, 3.5))
@@ -198,40 +233,61 @@ def ingest_section(d, r, p):
         d(p.save(fig, "ingest.png"), "")
 
 
+WARM = ("**Warm** (issue 7's \"cold and warm time per isovalue\"): for VTK, the contour + PLY write time with "
+        "the mesh already in memory (vtkContour3DLinearGrid and vtkPLYWriter timed inside the process, after "
+        "the read); for metacell, the in-program time (stats `seconds.total`: open, stab, read, extract, "
+        "merge, write) of a run whose data are in the page cache, i.e. without process and MPI start-up. "
+        "metacell still reads and decompresses its active meta-cells in a warm run (it keeps nothing between "
+        "runs), VTK does not read at all: the two warm figures answer \"what does one more isovalue cost once "
+        "the tool is up\".")
+
+
 def iso_section(d, r, p):
     iso = r.get("iso", {})
     for name in sorted(iso):
         s = iso[name]
         if "metacell_per_iso" not in s and "vtk_per_iso" not in s:
             continue
-        d("## Isosurfaces on %s" % name, "",
+        fld = s.get("field", "Density")
+        d("## Isosurfaces on %s (%s)" % (name, fld), "",
           "`mpirun -np 2 metacell-query` (1 worker + host), cold, one process per isovalue and one for all five, "
           "vs VTK 9.1 reading %s.vtu, vtkContour3DLinearGrid (MergePoints on, vtkSMPTools threads) and writing "
           "binary PLY, also one process per isovalue and one for all. Target (issue 5): ≥ 10× per isovalue and "
           "for all five; worker peak RSS ≤ 64 MB + one meta-cell. VTK's vtkContour3DLinearGrid keeps the "
-          "degenerate triangles metacell drops, so its counts can be a little higher." % name, "")
+          "degenerate triangles metacell drops, so its counts can be a little higher. Bytes read: metacell's "
+          "active meta-cells (compressed as stored / decompressed); VTK reads the whole VTU." % name, "", WARM, "")
         mc = {round(e["iso"], 6): e for e in s.get("metacell_per_iso", [])}
         vt = {round(e["iso"], 6): e for e in s.get("vtk_per_iso", [])}
+        vtu_mb = (s.get("vtu_bytes") or 0) / 1e6
         rows = []
         for v in s.get("isovalues", []):
             a, b = mc.get(round(v, 6)), vt.get(round(v, 6))
             rows.append(["%.4g" % v, fmt(a["wall"]) if a else "–", fmt(b["wall"]) if b else "–",
                          rx(b["wall"], a["wall"]) if a and b else "–",
+                         fmt(a.get("warm")) if a else "–", fmt(b.get("warm")) if b else "–",
+                         rx(b.get("warm"), a.get("warm")) if a and b else "–",
                          fmt(a["triangles"]) if a else "–", fmt(b["triangles"]) if b else "–",
                          fmt(a["worker_rss_mb"]) if a else "–", fmt(b["rss_mb"]) if b else "–",
                          "%d / %d" % (a["metacells_active"], a["metacells_total"]) if a else "–",
-                         fmt(a["compressed_bytes_read"] / 1e6) if a else "–",
+                         "%s / %s" % (fmt(a["compressed_bytes_read"] / 1e6), fmt(a["bytes_read"] / 1e6)) if a else "–",
+                         fmt(vtu_mb) if b and vtu_mb else "–",
                          fmt(b["read_seconds"]) if b else "–", fmt(b["contour_seconds"]) if b else "–"])
         A, B = s.get("metacell_all"), s.get("vtk_all")
         if A or B:
             rows.append(["all five", fmt(A["wall"]) if A else "–", fmt(B["wall"]) if B else "–",
                          rx(B["wall"], A["wall"]) if A and B else "–",
+                         fmt(A.get("warm")) if A else "–", fmt(B.get("warm")) if B else "–",
+                         rx(B.get("warm"), A.get("warm")) if A and B else "–",
                          fmt(sum(A["triangles"])) if A else "–", fmt(sum(B["triangles"])) if B else "–",
-                         fmt(A["worker_rss_mb"]) if A else "–", fmt(B["rss_mb"]) if B else "–", "", "", "",
-                         fmt(B["contour_seconds"]) if B else "–"])
-        d.table(["iso", "metacell s", "VTK s", "VTK / metacell", "triangles metacell", "triangles VTK",
-                 "worker RSS MB", "VTK RSS MB", "active meta-cells", "compressed MB read", "VTK read s",
-                 "VTK contour s"], rows)
+                         fmt(A["worker_rss_mb"]) if A else "–", fmt(B["rss_mb"]) if B else "–", "",
+                         "%s / %s" % (fmt(A["compressed_bytes_read"] / 1e6), fmt(A["bytes_read"] / 1e6))
+                         if A and A.get("bytes_read") else "",
+                         fmt(vtu_mb) if B and vtu_mb else "–",
+                         fmt(B.get("read_seconds")) if B else "–", fmt(B["contour_seconds"]) if B else "–"])
+        d.table(["iso", "metacell cold s", "VTK cold s", "VTK / metacell cold", "metacell warm s", "VTK warm s",
+                 "VTK / metacell warm", "triangles metacell", "triangles VTK", "worker RSS MB", "VTK RSS MB",
+                 "active meta-cells", "metacell MB read (stored / decompressed)", "VTK MB read (VTU)",
+                 "VTK read s", "VTK contour s"], rows)
         if A:
             st = A["stats"]
             rate = A["tets_scanned"] / A["worker_extract"] if A.get("worker_extract") else None
@@ -240,48 +296,75 @@ def iso_section(d, r, p):
             d("All five in one run, metacell phases (s): " + ", ".join(
                 "%s %.3f" % (k, v) for k, v in sorted(st["seconds"].items())) + ".", "",
               "Tets scanned per second per worker: %s while marching (extract phase), %s over the worker's busy "
-              "time (read + decompress + march + piece writing); VTK's sequential vtkContour3DLinearGrid: %s "
-              "(ratio %s / %s)." % (fmt(rate), fmt(busy_rate), fmt(seq.get("tets_per_second")),
-                                   "%.2f" % (rate / seq["tets_per_second"]) if rate and seq.get("tets_per_second") else "–",
-                                   "%.2f" % (busy_rate / seq["tets_per_second"]) if busy_rate and seq.get("tets_per_second") else "–"),
+              "time (read + decompress + march + piece writing, summed over jobs); VTK's sequential "
+              "vtkContour3DLinearGrid: %s (ratio %s / %s)." % (
+                  fmt(rate), fmt(busy_rate), fmt(seq.get("tets_per_second")),
+                  "%.2f" % (rate / seq["tets_per_second"]) if rate and seq.get("tets_per_second") else "–",
+                  "%.2f" % (busy_rate / seq["tets_per_second"]) if busy_rate and seq.get("tets_per_second") else "–"),
               "")
         if mc and vt:
             vals = [v for v in s["isovalues"] if round(v, 6) in mc and round(v, 6) in vt]
-            fig, ax = plt.subplots(figsize=(7, 3.5))
-            a = [mc[round(v, 6)]["wall"] for v in vals]
-            b = [vt[round(v, 6)]["wall"] for v in vals]
-            labels = ["%.3g" % v for v in vals]
-            if A and B:
-                a.append(A["wall"])
-                b.append(B["wall"])
-                labels.append("all five")
-            x = range(len(a))
-            ax.bar([i - 0.2 for i in x], [q["median"] for q in a], 0.4, yerr=yerr(a), label="metacell-query -np 2")
-            ax.bar([i + 0.2 for i in x], [q["median"] for q in b], 0.4, yerr=yerr(b), label="VTK read+contour+PLY")
-            for i in x:
-                ax.text(i, max(a[i]["max"], b[i]["max"]), "%.1f×" % ratio(b[i], a[i]), ha="center", va="bottom")
-            ax.set_xticks(list(x))
-            ax.set_xticklabels(labels)
-            ax.set_xlabel("isovalue (Density)")
-            ax.set_ylabel("cold seconds")
-            ax.set_title("%s isosurfaces, cold (label: VTK / metacell)" % name)
-            ax.legend(fontsize=8)
+            fig, axs = plt.subplots(1, 2, figsize=(10, 3.5))
+            for ax, key, title in ((axs[0], "wall", "cold"), (axs[1], "warm", "warm")):
+                a = [mc[round(v, 6)].get(key) for v in vals]
+                b = [vt[round(v, 6)].get(key) for v in vals]
+                labels = ["%.3g" % v for v in vals]
+                if A and B and A.get(key) and B.get(key):
+                    a.append(A[key])
+                    b.append(B[key])
+                    labels.append("all five")
+                if not all(a) or not all(b):
+                    continue
+                x = range(len(a))
+                ax.bar([i - 0.2 for i in x], [q["median"] for q in a], 0.4, yerr=yerr(a), label="metacell-query -np 2")
+                ax.bar([i + 0.2 for i in x], [q["median"] for q in b], 0.4, yerr=yerr(b), label="VTK")
+                for i in x:
+                    ax.text(i, max(a[i]["max"], b[i]["max"]), "%.1f×" % ratio(b[i], a[i]), ha="center",
+                            va="bottom", fontsize=7)
+                ax.set_xticks(list(x))
+                ax.set_xticklabels(labels, fontsize=7)
+                ax.set_xlabel("isovalue (%s)" % fld)
+                ax.set_ylabel("%s seconds" % title)
+                ax.set_title("%s isosurfaces, %s (label: VTK / metacell)" % (name, title), fontsize=9)
+                ax.legend(fontsize=7)
             d(p.save(fig, "iso_%s.png" % name), "")
         if s.get("scaling"):
             d("### Measured scaling on this machine (%s, all five isovalues)" % name, "",
-              "Workers = ranks − 1 (the host takes no jobs). Two cores for host + workers: the 2-worker runs are "
-              "oversubscribed, so their speed-up is bounded by the cores, not by the scheme. The speed-up is "
-              "the 1-worker total over the N-worker total for the same active cells (weighted by active cells "
-              "as the paper does: every run does the same work).", "")
+              "Workers = ranks − 1 (the host takes no jobs). Two cores for host + workers: with the worker "
+              "reading the next meta-cell while marching the current one, one worker can already use both cores, "
+              "so the 2-worker speed-up is bounded by the cores, not by the scheme. The speed-up is the 1-worker "
+              "total over the N-worker total for the same active cells (weighted by active cells as the paper "
+              "does: every run does the same work). VTK peer: the all-five VTK process above (vtkSMPTools on "
+              "the same 2 cores), cold and warm.", "")
             base = next((q for q in s["scaling"] if q["workers"] == 1 and q["schedule"] == "dynamic"), None)
             rows = []
             for q in s["scaling"]:
                 rows.append([q["workers"], q["schedule"], q["io"], fmt(q["wall"]), fmt(q["total"]),
                              "%.2f" % ratio(base["total"], q["total"]) if base else "–",
                              " / ".join(str(j) for j in q["jobs_per_worker"]),
-                             " / ".join("%.2f" % b for b in q["busy_per_worker"]), fmt(q.get("worker_rss_mb"))])
+                             " / ".join("%.2f" % b for b in q["busy_per_worker"]), fmt(q.get("worker_rss_mb")),
+                             rx(B["wall"], q["wall"]) if B else "–", rx(B.get("warm"), q["total"]) if B else "–"])
             d.table(["workers", "schedule", "I/O", "cold s", "in-program total s", "speed-up", "jobs per worker",
-                     "busy s per worker", "worker RSS MB"], rows)
+                     "busy s per worker (read + extract)", "worker RSS MB", "VTK all-five cold / this cold",
+                     "VTK all-five warm / this in-program"], rows)
+
+
+def best_steady(s):
+    best = None
+    for v in s.get("vtk", {}).values():
+        f = v["frames"]
+        steady = f["steady"]["median"] if f.get("steady") else f["first"]
+        if best is None or steady < best:
+            best = steady
+    return best
+
+
+def err_cells(e):
+    if not e:
+        return ["no reference", "–"]
+    views = " (view%s %s)" % ("s" if e.get("views", 1) > 1 else "", "0" if e.get("views", 1) == 1 else
+                               "0–%d" % (e["views"] - 1)) if e.get("views") else ""
+    return [fmt(e["rmse_255"]) + views, fmt(e["max_abs_255"])]
 
 
 def render_section(d, r, p):
@@ -289,17 +372,17 @@ def render_section(d, r, p):
     if not ren:
         return
     d("## Volume rendering", "",
-      "%d×%d%s, the camera and transfer function of ../shared/bench (views 60° apart in azimuth), black "
-      "background. metacell: `mpirun -np 2 metacell-render --views K` cold (process start to the last PNG), "
-      "per frame = cold / K. VTK 9.1 under Xvfb (Mesa): vtkUnstructuredGridVolumeRayCastMapper (default "
-      "integrator), vtkProjectedTetrahedraMapper, vtkUnstructuredGridVolumeZSweepMapper; image sample distance "
-      "1; first frame (VTK builds its structures there) and the median steady frame after it. Errors: RMSE "
-      "(mean of the channels, in 1/255) and max abs error against `metacell-render --reference` at the same "
-      "size, metacell from its float image, VTK from its 8-bit PNG (so VTK carries up to 0.5/255 quantisation). "
-      "Targets (issue 6): cold ≤ 1/3 of VTK's best steady frame on B2, ≥ 50× VTK's ZSweep on B0, worker RSS ≤ "
-      "256 MB on B2." % ((r.get("render", {}).get("B0", {}).get("size") or 512,) * 2 + (
-          " (quick mode: `--tiles 4x4`; the default 16×16 tiles cost about a minute a frame on B0 here)"
-          if r.get("mode") == "quick" else "",)), "")
+      "%d×%d, the camera of ../shared/bench (views 60° apart in azimuth) and its transfer function (LOX: "
+      "rescaled to Pressure, see Data), black background. metacell: `mpirun -np 2 metacell-render --views K` "
+      "cold (process start to the last PNG), per frame = cold / K. VTK 9.1 under Xvfb (Mesa): "
+      "vtkUnstructuredGridVolumeRayCastMapper (default integrator), vtkProjectedTetrahedraMapper, "
+      "vtkUnstructuredGridVolumeZSweepMapper; image sample distance 1; first frame (VTK builds its structures "
+      "there) and the median steady frame after it. Errors: RMSE (mean of the channels, in 1/255) and max abs "
+      "error against `metacell-render --reference` at the same size, metacell from its float image, VTK from "
+      "its 8-bit PNG (so VTK carries up to 0.5/255 quantisation); on LOX, B1 and B2 the reference (slow: every "
+      "tet each ray crosses) covers view 0 only (the RMSE column says which views). The reference row is the yardstick, not a peer. Targets (issue 6): "
+      "cold ≤ 1/3 of VTK's best steady frame on B2, ≥ 50× VTK's ZSweep on B0, worker RSS ≤ 256 MB on B2."
+      % ((r.get("render", {}).get("B0", {}).get("size") or 512,) * 2), "")
     rows = []
     plot = []
     for name in sorted(ren):
@@ -307,30 +390,30 @@ def render_section(d, r, p):
         if "reference" in s:
             ref = s["reference"]
             rows.append([name, "reference (one process per view)", ref.get("views", ""), fmt(ref["wall"]),
-                         fmt(ref["per_frame"]), "", "", fmt(ref["rss_mb"]), "0", "0", ""])
+                         fmt(ref["per_frame"]), "", "", fmt(ref["rss_mb"]), "0", "0", "yardstick"])
         m = s.get("metacell")
-        best_vtk = None
-        for mapper, v in s.get("vtk", {}).items():
-            f = v["frames"]
-            steady = f["steady"]["median"] if f.get("steady") else f["first"]
-            if best_vtk is None or steady < best_vtk:
-                best_vtk = steady
+        best_vtk = best_steady(s)
         if m:
             rows.append([name, "metacell-render -np 2", m["views"], fmt(m["wall"]), fmt(m["per_frame"]), "", "",
-                         fmt(m["worker_rss_mb"]), fmt(m["error"]["rmse_255"]), fmt(m["error"]["max_abs_255"]),
-                         "best VTK steady frame / metacell cold: %s" % ("%.3g" % (best_vtk / m["wall"]["median"])
-                                                                         if best_vtk else "–")])
+                         fmt(m["worker_rss_mb"])] + err_cells(m.get("error")) +
+                        ["best VTK steady frame / metacell cold per frame: %s" % (
+                            "%.3g" % (best_vtk / m["per_frame"]["median"]) if best_vtk else "–")])
             plot.append((name, "metacell (per frame)", m["per_frame"]))
         for mapper, v in sorted(s.get("vtk", {}).items()):
             f = v["frames"]
             steady = f["steady"]["median"] if f.get("steady") else None
             per = steady if steady is not None else f["first"]
             rows.append([name, "VTK " + mapper, v["views"], fmt(v["wall"]), fmt(v["wall"] / v["views"]), fmt(f["first"]),
-                         fmt(f.get("steady")), fmt(v["rss_mb"]), fmt(v["error"]["rmse_255"]),
-                         fmt(v["error"]["max_abs_255"]),
-                         "VTK frame / metacell frame: %s" % ("%.3g" % (per / m["per_frame"]["median"]) if m else "–")])
+                         fmt(f.get("steady")), fmt(v["rss_mb"])] + err_cells(v.get("error")) +
+                        ["VTK frame / metacell frame: %s; VTK cold / view ÷ metacell's: %s" % (
+                            "%.3g" % (per / m["per_frame"]["median"]) if m else "–",
+                            "%.3g" % (v["wall"] / v["views"] / m["per_frame"]["median"]) if m else "–")])
             plot.append((name, "VTK " + mapper + (" (steady)" if steady is not None else " (first)"),
                          f.get("steady") or f["first"]))
+        if s.get("memory_run"):
+            q = s["memory_run"]
+            rows.append([name, "metacell-render -np 2 (memory run)", 1, fmt(q["wall"]), fmt(q["wall"]), "", "",
+                         fmt(q["worker_rss_mb"]), "no reference", "–", "VTK not run on %s (no VTU)" % name])
     d.table(["data", "renderer", "views", "cold s", "cold s / view", "first frame s", "steady frame s",
              "peak RSS MB (worker)", "RMSE /255", "max abs /255", "ratio"], rows)
     if plot:
@@ -358,11 +441,15 @@ def render_section(d, r, p):
     for name in sorted(ren):
         if ren[name].get("scaling"):
             sc = ren[name]["scaling"]
-            d("Render, 1 vs 2 workers on %s (one view; the renderer has a single, dynamic tile schedule):" % name, "")
-            d.table(["workers", "cold s", "speed-up", "tiles per worker", "busy s per worker"],
+            best = best_steady(ren[name])
+            d("Render, 1 vs 2 workers on %s (one view; the renderer has a single, dynamic tile schedule). VTK "
+              "peer: its best steady frame on %s above (%s s)." % (name, name, fmt(best)), "")
+            d.table(["workers", "cold s", "speed-up", "tiles per worker", "busy s per worker",
+                     "VTK best steady frame / this cold"],
                     [[q["workers"], fmt(q["wall"]), "%.2f" % ratio(sc[0]["wall"], q["wall"]),
                       " / ".join(str(t) for t in q["tiles_per_worker"]),
-                      " / ".join("%.2f" % b for b in q["busy_per_worker"])] for q in sc])
+                      " / ".join("%.2f" % b for b in q["busy_per_worker"]),
+                      "%.3g" % (best / q["wall"]["median"]) if best else "–"] for q in sc])
 
 
 def errtime_section(d, r, p):
@@ -372,8 +459,10 @@ def errtime_section(d, r, p):
         d("## Error against run time: volume rendering (B0, view 0)", "",
           "Each point: cold seconds (median) of one view and the RMSE against `--reference` at the same image "
           "size. metacell knobs (only those `metacell-render --help` offers): image size, `--tiles`, "
-          "`--opacity-cutoff` (early termination), `--tet-clip`; the integration kernel has no switch in this "
-          "build (it is always the exact one), so no kernel curve. Other knobs are varied around %d², "
+          "`--opacity-cutoff` (early termination), `--tet-clip`, and the integration kernel (`--kernel exact`, the "
+          "default; `midpoint`, the segment taken as homogeneous at its midpoint scalar; `preintegrated` with "
+          "`--preint-size N`, an N×N table of the mean attenuation and attenuation-weighted colour: the curve "
+          "labelled kernel). Other knobs are varied around %d², "
           "4×4 tiles, cutoff 0.999 (every tile projects all tets of the meta-cells it overlaps, so the tile "
           "count sets the cost); the renderer's defaults are 512×512, 16×16 tiles, cutoff 0.999 (the star). VTK points: its mappers "
           "and the ray caster's integrators at %d² (cold process time incl. reading the VTU)."
@@ -385,8 +474,10 @@ def errtime_section(d, r, p):
         rows = []
         for q in rr.get("metacell", []):
             o = q["options"]
-            rows.append(["metacell", q["knob"], "%d², tiles %s, cutoff %g%s" % (o["size"], o["tiles"], o["cutoff"],
-                                                                                  ", tet-clip" if o.get("tet_clip") else ""),
+            kernel = o.get("kernel", "exact")
+            kernel = "%s %d" % (kernel, o["preint_size"]) if kernel == "preintegrated" else kernel
+            rows.append(["metacell", q["knob"], "%d², tiles %s, cutoff %g%s, kernel %s" % (
+                o["size"], o["tiles"], o["cutoff"], ", tet-clip" if o.get("tet_clip") else "", kernel),
                          fmt(q["wall"]), fmt(q.get("render_seconds")), fmt(q["rmse_255"]), fmt(q["max_abs_255"])])
         for q in rr.get("vtk", []):
             rows.append(["VTK", q["mapper"], "%d², integrator %s" % (q["size"], q["integrator"] or "default"),
@@ -402,10 +493,13 @@ def errtime_section(d, r, p):
             for q in pts:
                 o = q["options"]
                 lab = {"size": "%d²" % o["size"], "tiles": o["tiles"], "opacity cutoff": "%g" % o["cutoff"],
-                       "tet clip": "clip", "renderer defaults": "512², 16x16"}[k]
+                       "tet clip": "clip", "renderer defaults": "512², 16x16",
+                       "kernel": ("preint %d" % o.get("preint_size", 0)) if o.get("kernel") == "preintegrated"
+                       else o.get("kernel", "exact")}[k]
                 ax.annotate(lab, (q["wall"]["median"], max(q["rmse_255"], 1e-4)), fontsize=7)
         dflt = [q for q in rr.get("metacell", []) if q["options"]["tiles"] == "16x16" and q["options"]["cutoff"] == 0.999
-                and not q["options"].get("tet_clip") and q["options"]["size"] == 512]
+                and not q["options"].get("tet_clip") and q["options"]["size"] == 512
+                and q["options"].get("kernel", "exact") == "exact"]
         for q in dflt:
             ax.plot(q["wall"]["median"], max(q["rmse_255"], 1e-4), "k*", ms=14, mfc="none")
         if dflt:
@@ -454,46 +548,81 @@ def scaling_section(d, r, p):
     if not s:
         return
     c = s["cluster_model"]
+    k = s.get("constants", {})
+    tr = k.get("traced", {})
     d("## Scaling simulation (%s, all five isovalues)" % s["dataset"], "",
-      "A trace-driven simulation (bench/scaling_sim.py) replays the per-job records of the measured 1-worker "
-      "dynamic run (%d jobs; `%s`): a job is an I/O phase (its compressed bytes) then a compute phase (its "
-      "recorded read + extract seconds plus the worker's per-job overhead: busy time not in those two). The "
-      "host's serial time (open, stab, merge, write and the start-up around the jobs: the traced total minus "
-      "the worker's busy time, %.2f s) is added unchanged." % (s["jobs"], s["trace"],
-                                                                                      s["serial_seconds"]), "",
-      "**Assumptions.** On this machine (the check): reads come from the page cache (no bandwidth limit); "
-      "W workers and the host share %d cores, a worker running at min(1, cores / (W + h)) of the trace's speed, "
-      "h = %.2f the host's measured CPU share (its CPU seconds over the run's total) in the traced run; the "
-      "host's serial time is the traced total minus the worker's busy time, so the 1-worker dynamic check "
-      "reproduces its own trace (a consistency check) and the other rows are predictions. On the modelled cluster: one worker per node at this "
-      "machine's core speed; a shared file server of %.0f MB/s aggregate, shared equally by the transfers in "
-      "flight, each capped by its node's %.0f MB/s link; the host answers one request at a time taking "
-      "%.0f µs each, plus a %.0f µs round trip; per-job bytes are the run's compressed bytes shared out by "
-      "cells (the stats give bytes per worker, not per job); the static split gives each worker a contiguous "
-      "equal-count share of the active list, as the driver does; the level-3 line replays every B2 job 8 "
-      "times (8× the meta-cells of the same size, serial phases 8× too). Not modelled: contention inside the "
-      "file server beyond its aggregate bandwidth, the merge growing with the number of pieces, stragglers."
-      % (s["cores"], s["host_share"], c["file_server_MBps"], c["link_MBps"], c["host_service_s"] * 1e6,
-         c["dispatch_latency_s"] * 1e6), "")
+      "A trace-driven model of the whole run (bench/scaling_sim.py), calibrated on the measured 1-worker dynamic "
+      "run only (the repeat with the median total: `%s`, %d jobs), then used to predict the other measured "
+      "runs and the cluster. The run = start-up (cold − in-program, measured outside: %s s) + the host's open + "
+      "stab (%.3f s) + the job phase (simulated) + merge + write + a fixed remainder (worker start, report "
+      "gathering, stats: the traced total minus the rest, %.3f s). The traced run: total %.3f s, job phase "
+      "%.3f s (busiest worker's first read to last piece), merge %.3f s, write %.3f s."
+      % (s["trace"], k.get("jobs", 0), fmt(k.get("startup_seconds")), k.get("pre_seconds", 0),
+         k.get("rest_seconds", 0), tr.get("total", 0), tr.get("job_phase", 0), tr.get("merge", 0),
+         tr.get("write", 0)), "",
+      "**Assumptions.** Jobs: each job's recorded read (HDF5 + zstd) and extract (march + piece writing) seconds, "
+      "times one factor k = %.3f calibrated on the trace, are its CPU work (%.2f s in all): the recorded seconds "
+      "are wall times of threads that shared a core with each other and with other users, and k is the factor "
+      "for which the simulated 1-worker job phase equals the measured one; %s. Per-job bytes: %s. Dynamic "
+      "requests wait %.0f µs each for the host (its polite polling sleeps up to 500 µs). CPU on this machine "
+      "(%d cores): processor sharing among every running thread — each worker's reading and marching thread, "
+      "the host's merge threads and the other users' runnable threads (/proc/stat procs_running, sampled "
+      "before each run: %s in the traced run). Open MPI binds each rank to its own core when the ranks fit "
+      "the cores (np 2: host on core 0, the one worker's two threads on core 1) and binds nothing when "
+      "oversubscribed (np 3: every thread on both cores); the other users' threads go where the runqueues are "
+      "shortest (Linux's load balancing: water-filling over the cores around the pinned threads). Merge: work proportional to each isovalue's welded triangles (%.3g s per triangle, calibrated on "
+      "the trace), the isovalues taken in order by the host's %d threads (std::thread::hardware_concurrency(); "
+      "the workers sleep meanwhile), on the host's core when bound, on all cores when not; the scratch "
+      "read-back inside the stats' merge is folded into the same per-triangle cost. Write: %.3g s per "
+      "triangle. Static: contiguous equal-count shares of the active list (static_share); collective: the "
+      "static shares read in rounds, every worker's k-th read ending together (the two-phase MPI-IO cost "
+      "itself is not modelled, so the collective row is expected to be under-predicted). Start-up: the "
+      "1-worker trace's, for every configuration."
+      % (k.get("work_scale", 1), k.get("cpu_work_seconds", 0),
+         "the worker reads the next meta-cell while marching the current one (one slot ahead, as "
+         "query/src/handoff.hpp)" if k.get("overlap") else "the worker reads, then marches (no overlap in this "
+         "build's stats)",
+         "the stats' per-job compressed bytes" if k.get("per_job_bytes") else
+         "the run's compressed bytes shared out by cells (this build's stats give no per-job bytes)",
+         1e6 * k.get("dispatch_latency_s", 0), s["cores"], fmt(k.get("external_load")),
+         k.get("merge_seconds_per_triangle_thread", 0), k.get("hw_threads", 0), k.get("write_seconds_per_triangle", 0)),
+      "",
+      "On the modelled cluster: one worker per node (%d cores: the reading and the marching thread each have "
+      "one) at this machine's core speed; a shared file server of %.0f MB/s aggregate, shared equally by the "
+      "transfers in flight, each capped by its node's %.0f MB/s link, a job's transfer before its decompression; "
+      "the host answers one request at a time taking %.0f µs each, plus a %.0f µs round trip; the host node "
+      "merges on %d threads as here. The level-3 line: %s. Not modelled: contention inside the file server "
+      "beyond its aggregate bandwidth, the merge growing with the number of pieces, stragglers, and this "
+      "machine's other users beyond the one sample taken before each run (their load changes during a run)."
+      % (c.get("node_cores", 2), c["file_server_MBps"], c["link_MBps"], c["host_service_s"] * 1e6,
+         c["dispatch_latency_s"] * 1e6, c.get("host_threads", 2),
+         "the B3 all-five memory run's own trace (`%s`)" % s["level3_trace"] if s.get("level3_trace") else
+         "every B2 job replayed 8 times (8× the meta-cells of the same size) with 4× the triangles to merge "
+         "and write (a surface refines in two dimensions), open + stab unchanged"), "")
     if s.get("checks"):
-        d("Check against the runs measured in this run (in-program totals, median and min–max; acceptance: "
-          "within 15 %):", "")
-        d.table(["workers", "schedule", "predicted total s", "measured total s", "error", "within 15 %",
-                 "predicted job phase s", "measured job phase s (busiest worker)", "error"],
-                [[q["workers"], q["schedule"], "%.3f" % q["predicted"],
+        d("Check against the runs measured in this run (in-program totals, median and min–max; acceptance: the "
+          "independent-I/O rows within 15 %; the 1-worker dynamic row is the calibration, so it reproduces "
+          "itself by construction):", "")
+        d.table(["workers", "schedule", "I/O", "other runnable threads", "predicted total s", "measured total s",
+                 "error", "within 15 %",
+                 "predicted job phase s", "measured job phase s (busiest worker)", "error",
+                 "predicted cold s", "measured cold s", "error"],
+                [[q["workers"], q["schedule"], q.get("io", "independent"), fmt(q.get("external_load")),
+                  "%.3f" % q["predicted"],
                   "%.3f (%.3f–%.3f)" % (q["measured"], q["measured_min"], q["measured_max"]),
-                  "%+.1f %%" % (100 * q["error"]), "yes" if abs(q["error"]) <= 0.15 else "**no**",
-                  "%.3f" % q["predicted_jobs"] if "predicted_jobs" in q else "–",
-                  fmt(q.get("measured_jobs")), "%+.1f %%" % (100 * q["jobs_error"]) if "jobs_error" in q else "–"]
+                  "%+.1f %%" % (100 * q["error"]),
+                  ("yes" if abs(q["error"]) <= 0.15 else "**no**") if q.get("acceptance", True) else
+                  ("yes" if abs(q["error"]) <= 0.15 else "no") + " (not in the acceptance)",
+                  "%.3f" % q["predicted_jobs"], fmt(q.get("measured_jobs")),
+                  "%+.1f %%" % (100 * q["jobs_error"]) if "jobs_error" in q else "–",
+                  fmt(q.get("predicted_cold")), fmt(q.get("measured_cold")),
+                  "%+.1f %%" % (100 * q["cold_error"]) if "cold_error" in q else "–"]
                  for q in s["checks"]])
-        d("The job phase (the part the scheduling decides) is checked on its own too: the host's serial "
-          "time varies from run to run on a loaded machine (the stats' merge phase of identical runs is listed "
-          "in results.json) and it enters the totals unchanged.", "")
     pred = s.get("predictions", {})
     if pred:
         keys = list(pred)
-        d("Predictions on the modelled cluster: total seconds, speed-up and efficiency relative to one "
-          "simulated worker on the same cluster.", "")
+        d("Predictions on the modelled cluster: total in-program seconds, speed-up and efficiency relative to "
+          "one simulated worker on the same cluster.", "")
         for label in dict.fromkeys(k.split("|")[0] for k in keys):
             ks = [k for k in keys if k.startswith(label + "|")]
             d("**%s**" % label, "")
@@ -516,25 +645,30 @@ def scaling_section(d, r, p):
         ax.set_title("Self-scheduling vs static split, simulated from the trace")
         ax.legend(fontsize=6)
         d(p.save(fig, "scaling.png"), "")
+        serial = tr.get("total", 0) - tr.get("job_phase", 0)
         d("The paper (Chiang et al., Table 2 / Figure 1) reports near-perfect speed-up up to 16 nodes for the "
           "extraction. Compare its shape with the 'job phase only' lines; the whole-run lines are bounded by "
-          "the host's serial time (Amdahl: merge and write run on the host alone, %.0f %% of the traced "
-          "1-worker total). The job phase flattens where the jobs per worker get few (the largest meta-cell "
-          "bounds the run) and where the file server's bandwidth divided among the workers falls below what "
-          "they could consume." % (100 * s["serial_seconds"] / s["checks"][0]["measured"] if s.get("checks") else 0), "")
+          "the host's serial time (Amdahl: open, stab, merge, write and the remainder run on the host alone, "
+          "%.0f %% of the traced 1-worker total). The job phase flattens where the jobs per worker get few (the "
+          "largest meta-cell bounds the run) and where the file server's bandwidth divided among the workers "
+          "falls below what they could consume." % (100 * serial / tr["total"] if tr.get("total") else 0), "")
 
 
 def memory_section(d, r, p):
+    """Peak RSS per stage against the tets, each metacell process beside its VTK peer (same dataset)."""
     ds = r.get("datasets", {})
-    series = {"ingest (peak RSS)": {}, "metacell-query worker": {}, "metacell-render worker": {},
-              "VTK read VTU": {}, "VTK contour": {}, "VTK ray cast": {}}
+    pairs = [("ingest", "VTK read VTU"), ("metacell-query worker", "VTK contour (all five)"),
+             ("metacell-render worker", "VTK ray cast")]
+    series = {k: {} for pair in pairs for k in pair}
+    names = {}
     for n, i in ds.items():
         cells = i.get("cells")
         if not cells:
             continue
+        names[cells] = n
         ing = r.get("ingest", {}).get(n, {})
         if ing.get("rss_mb"):
-            series["ingest (peak RSS)"][cells] = med(ing["rss_mb"])
+            series["ingest"][cells] = med(ing["rss_mb"])
         if ing.get("vtk_rss_mb"):
             series["VTK read VTU"][cells] = med(ing["vtk_rss_mb"])
         iso = r.get("iso", {}).get(n, {})
@@ -543,22 +677,30 @@ def memory_section(d, r, p):
         elif iso.get("memory_run"):
             series["metacell-query worker"][cells] = iso["memory_run"]["worker_rss_mb"]
         if iso.get("vtk_all"):
-            series["VTK contour"][cells] = med(iso["vtk_all"]["rss_mb"])
+            series["VTK contour (all five)"][cells] = med(iso["vtk_all"]["rss_mb"])
+        elif iso.get("vtk_memory_run"):
+            series["VTK contour (all five)"][cells] = iso["vtk_memory_run"]["rss_mb"]
         ren = r.get("render", {}).get(n, {})
         if ren.get("metacell"):
             series["metacell-render worker"][cells] = med(ren["metacell"]["worker_rss_mb"])
+        elif ren.get("memory_run"):
+            series["metacell-render worker"][cells] = ren["memory_run"]["worker_rss_mb"]
         if ren.get("vtk", {}).get("raycast"):
             series["VTK ray cast"][cells] = ren["vtk"]["raycast"]["rss_mb"]
     if not any(series.values()):
         return
     d("## Memory against mesh size", "",
       "Peak resident memory (/usr/bin/time, per process; for the MPI drivers the worker rank) against the "
-      "number of tets: the out-of-core claim is a flat metacell line while VTK's grows with the mesh.", "")
+      "number of tets, each metacell stage beside its VTK peer on the same mesh: the out-of-core claim is a "
+      "flat metacell line while VTK's grows with the mesh. B3 (level 3) has no VTK figure (no VTU: see Notes).", "")
     rows = []
-    for lab, pts in series.items():
-        for c in sorted(pts):
-            rows.append([lab, fmt(c), fmt(pts[c])])
-    d.table(["process", "tets", "peak RSS MB"], rows)
+    for mine, peer in pairs:
+        for c in sorted(set(series[mine]) | set(series[peer])):
+            a, b = series[mine].get(c), series[peer].get(c)
+            cached = " (cached ingest)" if mine == "ingest" and r.get("ingest", {}).get(names[c], {}).get("cached") else ""
+            rows.append([mine, names[c] + cached, fmt(c), fmt(a), peer, fmt(b),
+                         "%.2f" % (b / a) if a and b else "–"])
+    d.table(["metacell process", "data", "tets", "peak RSS MB", "VTK peer", "VTK peak RSS MB", "VTK / metacell"], rows)
     fig, ax = plt.subplots(figsize=(6.5, 4))
     for lab, pts in series.items():
         if pts:
@@ -576,13 +718,11 @@ def memory_section(d, r, p):
 
 GAPS = """## What the drivers do not offer (yet) and the harness therefore does not measure
 
-- `metacell-render` has no switch for the integration kernel (midpoint / pre-integration table vs the exact
-  one) and no schedule option (static vs dynamic tiles), so neither appears as a curve or a row.
-- `metacell-query`'s stats record bytes per worker, not per job: the simulation shares them out by cells.
-- Peak RSS per rank is measured by wrapping each rank in /usr/bin/time; the drivers' stats do not record it.
-- Not measured by this harness yet: LOX post and a level-3 refinement (B3) as datasets, warm (second
-  query in the same process) times per isovalue (the all-five run is the amortised figure), and
-  cache-cold disk reads.
+- Peak RSS per rank is measured by wrapping each rank in /usr/bin/time (metacell-query's stats' own
+  `peak_rss_bytes` is kept in results.json beside it).
+- VTK on B3: its VTU would be ~4.4 GB and reading it several GB of memory and minutes; the memory table
+  gives metacell's B3 figures alone (the B2 × 8 prediction of VTK's is in the ingest table).
+- Not measured: cache-cold disk reads (a shared machine: no cache dropping; "cold" is a cold process).
 """
 
 

@@ -1,12 +1,15 @@
-"""Stage 6 driver: check the simulation against the measured 1- and 2-worker runs, then predict."""
-import glob
+"""Stage 6 driver: calibrate the run model on the 1-worker dynamic trace, check it against the other
+measured runs (1 and 2 workers, dynamic and static, collective), then predict 1..1024 workers."""
 import os
+import statistics
 
 import scaling_sim as sim
-from util import load_json, summary
+from util import load_json
 
 WORKERS = [1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1024]
 CORES = os.cpu_count() or 2
+CHECKS = ((1, "dynamic", "independent"), (2, "dynamic", "independent"), (1, "static", "independent"),
+          (2, "static", "independent"), (2, "static", "collective"))
 
 
 def find(scaling, workers, schedule, io="independent"):
@@ -16,19 +19,49 @@ def find(scaling, workers, schedule, io="independent"):
     return None
 
 
-def job_phase(stats_file):
-    """Busiest worker's busy seconds over every repeat of a configuration (…_rK/stats.json)."""
-    run_dir = os.path.dirname(stats_file)
-    stem = run_dir[:run_dir.rindex("_r")]
-    vals = []
-    for f in sorted(glob.glob(stem + "_r*/stats.json")):
-        vals.append(max(w["busy_seconds"] for w in load_json(f)["per_worker"]))
-    return summary(vals)
+def median_run(entry):
+    """The repeat with the median in-program total (the calibration trace: not the luckiest run)."""
+    rs = entry.get("runs") or [{"stats_file": entry["stats_file"], "wall": entry["wall"]["median"],
+                                "total": entry["total"]["median"], "rank_cpu": {}}]
+    rs = sorted(rs, key=lambda r: r["total"])
+    return rs[(len(rs) - 1) // 2]
+
+
+def load_of(entry):
+    """Median of the other users' runnable threads sampled before each repeat of a configuration."""
+    vals = [r.get("external_load") for r in entry.get("runs", []) if r.get("external_load") is not None]
+    return statistics.median(vals) if vals else None
+
+
+def check_row(model, m, w, sched, io):
+    schedule = "collective" if io == "collective" else sched
+    x = load_of(m)
+    pred = model.local(w, schedule, x)
+    meas = m["total"]["median"]
+    jobs_meas = statistics.median([sim.measured_job_phase(load_json(r["stats_file"])) for r in m.get("runs", [])]
+                                  or [m["job_phase"]["median"]])
+    row = {"workers": w, "schedule": sched, "io": io, "predicted": pred["total"], "measured": meas,
+           "measured_min": m["total"]["min"], "measured_max": m["total"]["max"], "error": pred["total"] / meas - 1,
+           "predicted_jobs": pred["jobs"], "measured_jobs": jobs_meas, "jobs_error": pred["jobs"] / jobs_meas - 1,
+           "acceptance": io == "independent", "external_load": x if x is not None else model.others}
+    if pred["cold"] is not None and m.get("wall"):
+        row.update({"predicted_cold": pred["cold"], "measured_cold": m["wall"]["median"],
+                    "cold_error": pred["cold"] / m["wall"]["median"] - 1})
+    return row
+
+
+def level3_trace(ctx):
+    """The B3 all-five memory run's stats, when this run measured it: a real level-3 trace."""
+    mr = ctx.results.get("iso", {}).get("B3", {}).get("memory_run") or {}
+    f = mr.get("stats_file")
+    return f if f and os.path.exists(f) else None
 
 
 def bench(ctx):
     iso = ctx.results.get("iso", {})
-    name = next((n for n in reversed(ctx.iso_datasets) if iso.get(n, {}).get("scaling")), None)
+    name = getattr(ctx, "scaling_dataset", None)
+    if not iso.get(name, {}).get("scaling"):
+        name = next((n for n in iso if iso[n].get("scaling")), None)
     if name is None:
         ctx.error("scaling simulation", "no measured scaling runs to take the trace from")
         return
@@ -37,38 +70,37 @@ def bench(ctx):
     if base is None:
         ctx.error("scaling simulation", "the 1-worker dynamic run is missing")
         return
-    stats = load_json(base["stats_file"])
-    host_share = (base["host_cpu"]["median"] or 0.0) / base["total"]["median"] if base.get("host_cpu") else 0.0
-    host_share = min(host_share, 1.0)
-    res = {"dataset": name, "trace": base["stats_file"], "cores": CORES, "host_share": host_share,
-           "jobs": len(sim.trace_jobs(stats)), "serial_seconds": sim.serial_seconds(stats),
-           "cluster_model": sim.CLUSTER, "checks": []}
-    for w, sched in ((1, "dynamic"), (2, "dynamic"), (1, "static"), (2, "static")):
-        m = find(scaling, w, sched)
+    run = median_run(base)
+    stats = load_json(run["stats_file"])
+    hw = CORES  # std::thread::hardware_concurrency() of this machine: the merge's threads
+    model = sim.RunModel(stats, run["wall"], CORES, hw, run.get("external_load") or 0.0)
+    res = {"dataset": name, "trace": run["stats_file"], "cores": CORES,
+           "constants": model.constants(), "cluster_model": sim.CLUSTER, "checks": []}
+    for w, sched, io in CHECKS:
+        m = find(scaling, w, sched, io)
         if m is None:
             continue
-        model = sim.local_model(w, CORES, host_share)
-        jobs = sim.simulate(sim.trace_jobs(stats), w, model, sched)
-        pred = sim.serial_seconds(stats) + jobs
-        meas = m["total"]["median"]
-        check = {"workers": w, "schedule": sched, "predicted": pred, "measured": meas,
-                 "measured_min": m["total"]["min"], "measured_max": m["total"]["max"],
-                 "error": pred / meas - 1, "worker_speed": model["worker_speed"], "predicted_jobs": jobs}
-        if not m.get("job_phase"):
-            m["job_phase"] = job_phase(m["stats_file"])
-        if m.get("job_phase"):
-            check["measured_jobs"] = m["job_phase"]
-            check["jobs_error"] = jobs / m["job_phase"]["median"] - 1
-        res["checks"].append(check)
-        ctx.log("scaling check %d worker(s) %s: predicted %.2f s, measured %.2f s (%+.0f %%)"
-                % (w, sched, pred, meas, 100 * (pred / meas - 1)))
+        q = check_row(model, m, w, sched, io)
+        res["checks"].append(q)
+        ctx.log("scaling check %d worker(s) %s %s: predicted %.2f s, measured %.2f s (%+.0f %%); job phase "
+                "%.2f vs %.2f s" % (w, sched, io, q["predicted"], q["measured"], 100 * q["error"],
+                                     q["predicted_jobs"], q["measured_jobs"]))
     pred = {}
-    for label, rep in ((name, 1), (name + "x8 (a level-3 refinement, 8x the meta-cells)", 8)):
+    lines = [(name, model, 1, 1.0)]
+    b3 = level3_trace(ctx)
+    if b3:
+        st3 = load_json(b3)
+        m3 = sim.RunModel(st3, None, CORES, hw, scale=model.scale, merge_per_triangle=model.merge_per_triangle)
+        lines.append(("B3 (measured level-3 trace, %d jobs)" % len(m3.jobs), m3, 1, 1.0))
+        res["level3_trace"] = b3
+    else:
+        lines.append((name + "x8 (a level-3 refinement: 8x the meta-cells, 4x the triangles)", model, 8, 4.0))
+    for label, mdl, rep, growth in lines:
         for sched in ("dynamic", "static"):
-            pred["%s|%s" % (label, sched)] = sim.predict(stats, WORKERS, sim.CLUSTER, sched, rep)
+            pred["%s|%s" % (label, sched)] = sim.predict(mdl, WORKERS, sim.CLUSTER, sched, rep, growth)
         unlimited = dict(sim.CLUSTER, file_server_MBps=float("inf"), link_MBps=float("inf"))
-        pred["%s|dynamic, unlimited bandwidth" % label] = sim.predict(stats, WORKERS, unlimited, "dynamic", rep)
+        pred["%s|dynamic, unlimited bandwidth" % label] = sim.predict(mdl, WORKERS, unlimited, "dynamic", rep, growth)
         pred["%s|dynamic, job phase only (no host serial time)" % label] = sim.predict(
-            stats, WORKERS, sim.CLUSTER, "dynamic", rep, serial=False)
+            mdl, WORKERS, sim.CLUSTER, "dynamic", rep, growth, serial=False)
     res["predictions"] = pred
     ctx.results["scaling_sim"] = res

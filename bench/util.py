@@ -130,6 +130,22 @@ def mpi(ctx, np_, prog, args, tag, timeout=None, cwd=None):
     return wall, ranks, out
 
 
+def runnable_elsewhere(samples=8, interval=0.025):
+    """Other users' runnable threads right now: the mean of /proc/stat's procs_running over a few samples,
+    less this sampling thread. Recorded before each scaling run as the machine's external CPU load."""
+    vals = []
+    for _ in range(samples):
+        try:
+            with open("/proc/stat") as f:
+                for line in f:
+                    if line.startswith("procs_running"):
+                        vals.append(int(line.split()[1]) - 1)
+        except OSError:
+            return None
+        time.sleep(interval)
+    return max(0.0, sum(vals) / len(vals)) if vals else None
+
+
 def last_json(text):
     for line in reversed(text.strip().splitlines()):
         line = line.strip()
