@@ -15,9 +15,8 @@ seconds). With a driver that overlaps them (its stats have `job_phase_seconds`) 
 meta-cell while the current one is marched, one slot ahead (query/src/handoff.hpp); without, a worker
 reads, then marches, then asks again. CPU: processor sharing. On this machine every running thread
 (workers' reading and marching threads, the host's merge threads) shares the 2 cores with the other
-users' runnable threads (/proc/stat procs_running, sampled before each run); Open MPI pins each rank to
-its own core when the ranks fit the cores (np 2) and pins nothing when oversubscribed (np 3), and Linux
-balances the other threads onto the least loaded core. The recorded seconds are wall times under that
+users' runnable threads (/proc/stat procs_running, sampled before each run); the drivers undo Open MPI's
+default pin of np <= 2 runs (format::release_default_core_binding), so no thread is bound to a core. The recorded seconds are wall times under that
 sharing: one factor, calibrated so that the simulated 1-worker job phase equals the measured one, turns
 them into CPU work; the merge's per-triangle cost is calibrated the same way. On the modelled cluster each
 worker has its own node. Per-job bytes are the stats' per-job compressed bytes when present, else the
@@ -250,9 +249,10 @@ POLL_LATENCY_S = 250e-6
 
 
 def local_cpu(ranks, cores, others):
-    """Open MPI binds each rank to its own core when the ranks fit the cores (np 2 on 2 cores: rank 0 on
-    core 0, rank 1 on core 1, see `mpirun --report-bindings`) and binds nothing when oversubscribed."""
-    return ("bound", cores, others) if ranks <= cores else ("shared", cores, others)
+    """Every thread of every rank shares the cores: Open MPI would pin each rank to one core when the
+    ranks fit the cores, but the drivers undo that default (their threads would share one core)."""
+    del ranks
+    return ("shared", cores, others)
 
 
 def calibrate_scale(jobs, overlap, target, latency, cpu, lo=0.02, hi=4.0):
@@ -294,8 +294,9 @@ class RunModel:
                        "read": sum(j["read"] for j in self.jobs), "extract": sum(j["extract"] for j in self.jobs)}
 
     def host_cpu(self, ranks, others):
-        """Cores, other runnable threads and binding of the host's merge threads (pinned when bound)."""
-        return float(self.cores), others, ranks <= self.cores
+        """Cores, other runnable threads and binding of the host's merge threads (never bound: see local_cpu)."""
+        del ranks
+        return float(self.cores), others, False
 
     def constants(self):
         return {"overlap": self.overlap, "per_job_bytes": self.per_job_bytes, "pre_seconds": self.pre,

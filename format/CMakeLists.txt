@@ -10,7 +10,8 @@ add_library(metacell_format
   src/storage.cpp
   src/allocator.cpp
   src/mpi_startup.cpp
-  src/chunk_read.cpp)
+  src/chunk_read.cpp
+  src/mpi_waits.cpp)
 # The unshuffle loops vectorise only at -O3 (2.6 -> 18 GB/s).
 set_source_files_properties(src/chunk_read.cpp PROPERTIES COMPILE_OPTIONS -O3)
 target_include_directories(metacell_format PUBLIC include PRIVATE src)

@@ -154,7 +154,7 @@ IngestResult run_ingest(const IngestOptions& options) {
   result.partition = preprocess::write_container(mesh, tets, opt.output, pre, opt.write, provenance_of(opt, result.conversion, pre.metacell_cells));
   c.points_final = c.points_out = result.partition.distinct_points;
   result.storage = format::storage_summary(opt.output);
-  result.peak_rss_bytes = preprocess::peak_rss_bytes();
+  result.peak_rss_bytes = format::peak_rss_bytes();
   return result;
 }
 

@@ -5,6 +5,7 @@
 // every read page-faults and zero-fills its memory afresh: on B2 that was over half the read
 // phase (3.6 s -> 1.6 s with reuse). Peak RSS does not grow: a freed block is reused, not added to.
 #include <malloc.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <cstdlib>
@@ -21,6 +22,12 @@
 #endif
 
 namespace metacell::format {
+
+std::int64_t peak_rss_bytes() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return static_cast<std::int64_t>(usage.ru_maxrss) * 1024;  // Linux reports KiB
+}
 
 void reuse_freed_memory() {
 #if defined(__GLIBC__)

@@ -8,7 +8,6 @@
 // one rank the host is its own worker and pieces stay in memory.
 #include "driver.hpp"
 
-#include <sys/resource.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -82,39 +81,12 @@ int guarded(const std::function<void()>& step) {
   }
 }
 
-// Open MPI busy-polls while a rank waits. A rank that waits for long (the host between job
-// requests, the workers while the host welds) would take a core from the ranks doing the work,
-// so long waits poll with short sleeps instead (at most 0.5 ms of added latency per message).
-class PoliteWait {
- public:
-  void pause() {
-    std::this_thread::sleep_for(std::chrono::microseconds(sleep_us_));
-    sleep_us_ = std::min(sleep_us_ * 2, 500);
-  }
-
- private:
-  int sleep_us_ = 20;
-};
-
-void wait_politely(MPI_Request& request, const char* call) {
-  PoliteWait wait;
-  for (;;) {
-    int done = 0;
-    mpi_check(MPI_Test(&request, &done, MPI_STATUS_IGNORE), call);
-    if (done) return;
-    wait.pause();
-  }
-}
+void wait_politely(MPI_Request& request, const char* call) { mpi_check(format::wait_politely(request), call); }
 
 MPI_Status probe_politely(int source, int tag) {
-  PoliteWait wait;
-  for (;;) {
-    int found = 0;
-    MPI_Status status;
-    mpi_check(MPI_Iprobe(source, tag, MPI_COMM_WORLD, &found, &status), "MPI_Iprobe");
-    if (found) return status;
-    wait.pause();
-  }
+  MPI_Status status;
+  mpi_check(format::probe_politely(source, tag, MPI_COMM_WORLD, status), "MPI_Iprobe");
+  return status;
 }
 
 int broadcast_code(int code) {
@@ -208,12 +180,6 @@ WorkerReport report_from_json(const json& j) {
 
 using PieceSink = std::function<void(std::uint32_t iso, std::int64_t metacell, SurfacePiece&& piece)>;
 
-std::int64_t peak_rss_bytes() {
-  rusage usage{};
-  getrusage(RUSAGE_SELF, &usage);
-  return static_cast<std::int64_t>(usage.ru_maxrss) * 1024;  // Linux reports KiB
-}
-
 struct LoadedJob {
   Job job;
   format::MetaCell metacell;
@@ -258,7 +224,7 @@ class Worker {
 
   WorkerReport& report() {
     report_.stats = reader_.stats();
-    report_.peak_rss_bytes = peak_rss_bytes();
+    report_.peak_rss_bytes = format::peak_rss_bytes();
     return report_;
   }
 
@@ -551,9 +517,10 @@ int run_alone(const DriverOptions& o, const std::vector<std::filesystem::path>& 
 
 // --- several ranks ---
 
+// Polite: a worker waiting for its next job must not spin on a core that the host needs to answer
+// and the worker's own marching thread uses (a spinning wait cost ~3 ms of scheduling per job).
 std::vector<std::int64_t> receive_int64s(int source, int tag) {
-  MPI_Status status;
-  mpi_check(MPI_Probe(source, tag, MPI_COMM_WORLD, &status), "MPI_Probe");
+  const MPI_Status status = probe_politely(source, tag);
   int count = 0;
   mpi_check(MPI_Get_count(&status, MPI_INT64_T, &count), "MPI_Get_count");
   std::vector<std::int64_t> data(static_cast<std::size_t>(count));
@@ -621,11 +588,16 @@ void broadcast_jobs(std::vector<Job>& jobs) {
   jobs = decode_jobs(flat);
 }
 
+// The request for the next job goes out before this one is read, so the host's answer arrives
+// while the worker reads instead of adding a round trip to every job (measured: 0.47-0.59 s job
+// phase against 0.37 s for the static split on B2). A worker therefore holds one assigned job
+// beyond the one it reads; every request still gets exactly one answer, the last one "no more".
 void work_dynamic(Worker& worker) {
+  send_int64s({0}, kHost, kTagRequest);
   for (;;) {
-    send_int64s({0}, kHost, kTagRequest);
     const Job job = decode_job(receive_int64s(kHost, kTagJob));
     if (job.metacell < 0) return;
+    send_int64s({0}, kHost, kTagRequest);
     worker.run(job);
   }
 }

@@ -7,7 +7,6 @@
 // fixes the assignment instead: tile k goes to worker 1 + k mod (N - 1) (round-robin, which spreads
 // the costly middle of the picture over the workers better than contiguous blocks would); the
 // request/answer exchange is the same, only the host's choice of tile differs.
-#include <sys/resource.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -169,25 +168,10 @@ Image blank_tile(const Tile& t) {
   return image;
 }
 
-// Open MPI busy-polls while a rank waits; the host waits for tile requests most of the time, and
-// on a machine with as many cores as ranks that spinning takes CPU from the workers. It polls
-// with short sleeps instead (at most 0.5 ms of added latency per request).
 MPI_Status probe_politely(int source, int tag) {
-  int sleep_us = 20;
-  for (;;) {
-    int found = 0;
-    MPI_Status status;
-    MPI_Iprobe(source, tag, MPI_COMM_WORLD, &found, &status);
-    if (found) return status;
-    std::this_thread::sleep_for(std::chrono::microseconds(sleep_us));
-    sleep_us = std::min(2 * sleep_us, 500);
-  }
-}
-
-double peak_rss_bytes() {
-  rusage usage{};
-  getrusage(RUSAGE_SELF, &usage);
-  return 1024.0 * static_cast<double>(usage.ru_maxrss);  // Linux: kilobytes
+  MPI_Status status;
+  format::probe_politely(source, tag, MPI_COMM_WORLD, status);
+  return status;
 }
 
 // The next tile for `worker`, or -1 when it has none left. Dynamic: the next unassigned tile;
@@ -434,7 +418,7 @@ int render_all(const Job& job, int rank, int ranks, std::vector<TileRecord>& rec
   phases["render"] = render_seconds;
   phases["write"] = write_seconds;
   if (parallel) {
-    double summary[3] = {busy, double(tiles_done), peak_rss_bytes()};
+    double summary[3] = {busy, double(tiles_done), static_cast<double>(format::peak_rss_bytes())};
     if (rank == 0) {
       for (int w = 1; w < ranks; ++w) {
         MPI_Recv(summary, 3, MPI_DOUBLE, w, kTagWorkerSummary, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
@@ -451,7 +435,7 @@ int render_all(const Job& job, int rank, int ranks, std::vector<TileRecord>& rec
     double seconds = 0;
     for (const auto& r : records) seconds += r.seconds;
     workers.push_back({{"rank", 0}, {"busy_seconds", seconds}, {"tiles", int(records.size())},
-                       {"peak_rss_bytes", std::int64_t(peak_rss_bytes())}});
+                       {"peak_rss_bytes", format::peak_rss_bytes()}});
   }
   return 0;
 }

@@ -222,6 +222,9 @@ void register_zstd_filter();
 // meta-cell after meta-cell call it once at start.
 void reuse_freed_memory();
 
+// Peak resident memory of this process so far (getrusage), in bytes.
+std::int64_t peak_rss_bytes();
+
 // First thing in main: restarts the process once with glibc's transparent-huge-page tunable set,
 // unless GLIBC_TUNABLES already names it (see allocator.cpp). Returns only when no restart happened.
 void use_huge_pages(char** argv);
@@ -233,5 +236,10 @@ void prefer_lean_mpi_startup();
 // After MPI_Init: undoes Open MPI's default one-core pin of small runs (the drivers are
 // multi-threaded) unless the user chose a binding (see mpi_startup.cpp).
 void release_default_core_binding();
+
+// MPI_Iprobe / MPI_Test in a loop with sleeps doubling to 0.5 ms instead of Open MPI's busy wait
+// (mpi_waits.cpp); return the MPI error code.
+int probe_politely(int source, int tag, MPI_Comm comm, MPI_Status& status);
+int wait_politely(MPI_Request& request);
 
 }  // namespace metacell::format

@@ -88,9 +88,6 @@ class TetFile {
   std::int64_t count_ = 0;
 };
 
-// Peak resident memory of this process so far (getrusage), in bytes.
-std::int64_t peak_rss_bytes();
-
 // Partitions `mesh` and writes the container to `out` (atomically).
 Report write_container(const TetMesh& mesh, const std::filesystem::path& out, const Options& options,
                        const format::WriteOptions& write_options, const format::Provenance& provenance);
