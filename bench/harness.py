@@ -60,7 +60,9 @@ def parse():
 def configure(ctx):
     a = ctx.args
     ctx.repeats = a.repeats or (2 if ctx.quick else 3)
-    ctx.scaling_repeats = 1 if ctx.quick else ctx.repeats
+    # The scaling runs are short (~1 s) and their merge phase varies by +-40 % from run to run, so the
+    # simulation's check takes the median of more of them than the other figures do.
+    ctx.scaling_repeats = 2 if ctx.quick else max(5, ctx.repeats)
     if ctx.quick:
         ctx.datasets = ["B0", "B1", "LOX"]
         ctx.memory_datasets = []  # B3: the full mode only

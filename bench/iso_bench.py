@@ -38,6 +38,11 @@ def runs(ctx, fn, repeats, first=None):
     return ([first] if first else []) + [fn(k) for k in range(1 if first else 0, repeats)]
 
 
+def scaling_runs(ctx, repeats):
+    """Runs per scaling configuration: all of ctx.scaling_repeats unless the budget cut the repeats."""
+    return ctx.scaling_repeats if repeats >= ctx.repeats else min(repeats, ctx.scaling_repeats)
+
+
 def plan_repeats(ctx, name, isos, scaling):
     """Probe one all-isovalue run of each tool, then take the most repeats (3, 2, 1) whose predicted
     cost (per-isovalue runs ~ 0.6 of an all-five run, plus the scaling configurations) fits the stage."""
@@ -48,7 +53,7 @@ def plan_repeats(ctx, name, isos, scaling):
     tm, tv = m[0], v[0]
     left = ctx.stage_left() - ctx.iso_reserve
     for r in (ctx.repeats, 2, 1):
-        rs = min(r, ctx.scaling_repeats)
+        rs = scaling_runs(ctx, r)
         cost = r * (5 * 0.6 * tm + tm + 5 * 0.8 * tv + tv) + tv + (rs * len(SCALING) * tm if scaling else 0)
         if cost <= left or r == 1:
             break
@@ -215,7 +220,7 @@ def bench_dataset(ctx, name, scaling):
         ctx.save()
     if scaling:
         try:
-            bench_scaling(ctx, name, isos, res, min(reps, ctx.scaling_repeats))
+            bench_scaling(ctx, name, isos, res, scaling_runs(ctx, reps))
         except Exception as e:
             ctx.error("isosurface scaling", str(e))
         ctx.save()

@@ -189,6 +189,9 @@ def bench_dataset(ctx, name, b0, res):
             v = ctx.zsweep_views[name]
         if v == 0:
             continue
+        if mapper == "zsweep" and name != "B0":
+            ctx.deferred_zsweep.append((name, v, refs["png"][:v], res, est("vtk_zsweep", v)))
+            continue
         guarded(ctx, "VTK %s on %s" % (mapper, name), est("vtk_" + mapper, v),
                 lambda: bench_vtk_mapper(ctx, name, mapper, v, refs["png"][:v], res), reserve)
         if mapper in res.get("vtk", {}):
@@ -219,6 +222,7 @@ def bench(ctx):
     ctx.results["render"] = {}  # a re-run stage starts afresh
     ctx.results["reference"] = {}
     b0 = {}
+    ctx.deferred_zsweep = []
     for name in ctx.render_datasets:
         res = ctx.results["render"].setdefault(name, {})
         if not data.meta(ctx, name).get("cells"):
@@ -228,6 +232,12 @@ def bench(ctx):
             bench_dataset(ctx, name, b0, res)
         except Exception as e:
             ctx.error("render " + name, str(e))
+        ctx.save()
+    # VTK's ZSweep beyond B0 (200-600 s for one B1 frame here) comes last, so that it cannot crowd the
+    # larger meshes' metacell runs and VTK peers out of the stage.
+    for name, v, pngs, res, estimate in ctx.deferred_zsweep:
+        guarded(ctx, "VTK zsweep on %s" % name, estimate,
+                lambda name=name, v=v, pngs=pngs, res=res: bench_vtk_mapper(ctx, name, "zsweep", v, pngs, res))
         ctx.save()
     for name in ctx.memory_datasets:
         memory_only(ctx, name, ctx.results["render"].get("B2", {}))

@@ -2,8 +2,9 @@
 //
 // Rank 0 is the host: it checks the outputs, opens the container, stabs the BBIO tree of the field
 // for every isovalue and turns the active meta-cells into jobs (one meta-cell each, read once for
-// all its isovalues). Workers ask for a job, read it, march it and append the pieces to their
-// scratch file; with --schedule static they take fixed contiguous shares instead. At the end the
+// all its isovalues). Workers ask for a job (one request ahead), read it while a second thread
+// marches the previous one, and append the pieces to their scratch file; with --schedule static
+// they take fixed contiguous shares instead. At the end the
 // host reads the scratch files, welds one surface per isovalue and writes it (temp + rename). With
 // one rank the host is its own worker and pieces stay in memory.
 #include "driver.hpp"
