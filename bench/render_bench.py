@@ -39,7 +39,7 @@ def metacell_render(ctx, name, views, tag, np_=2, size=None, extra=()):
             "--views", str(views), "-o", prefix + ".png", "--float", prefix + ".pfm",
             "--stats", os.path.join(d, "stats.json"), "--force"] + list(ctx.render_extra if not extra else extra)
     wall, ranks, _ = mpi(ctx, np_, ctx.tool("metacell-render"), args, tag)
-    workers = [v for r, v in ranks.items() if r != 0 or np_ == 1]
+    workers = list(ranks.values())  # the host renders tiles too
     return (wall, max(workers), load_json(os.path.join(d, "stats.json")),
             image_names(prefix, views, "png"), image_names(prefix, views, "pfm"))
 

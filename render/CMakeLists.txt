@@ -11,3 +11,4 @@ add_executable(metacell-render src/main.cpp src/driver.cpp)
 target_link_libraries(metacell-render PRIVATE metacell_render metacell_format CLI11::CLI11
   nlohmann_json::nlohmann_json MPI::MPI_CXX)
 set_target_properties(metacell-render PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+

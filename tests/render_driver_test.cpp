@@ -80,7 +80,7 @@ TEST_F(RenderDriver, RankCountsGiveByteIdenticalPngs) {
     EXPECT_EQ(j["per_tile"].size(), 12u);
     EXPECT_GT(j["totals"]["metacells_read"].get<long long>(), 0);
     EXPECT_GT(j["totals"]["fragments"].get<long long>(), 48 * 40 / 4);
-    EXPECT_EQ(j["workers"].size(), static_cast<std::size_t>(np == 1 ? 1 : np - 1));
+    EXPECT_EQ(j["workers"].size(), static_cast<std::size_t>(np));  // the host renders too
     long long tiles = 0;
     for (const auto& w : j["workers"]) tiles += w["tiles"].get<long long>();
     EXPECT_EQ(tiles, 12);
@@ -191,10 +191,11 @@ TEST_F(RenderDriver, StaticScheduleGivesTheSameImageRoundRobin) {
     const auto j = nlohmann::json::parse(slurp(stats));
     EXPECT_EQ(j["schedule"], schedule);
     EXPECT_EQ(j["kernel"], "exact");
-    if (schedule == "static") {  // tile k on worker 1 + k mod 2, six each
+    if (schedule == "static") {  // tile k on renderer k mod 3 (0 = the host), four each
       ASSERT_EQ(j["per_tile"].size(), 12u);
-      for (const auto& t : j["per_tile"]) EXPECT_EQ(t["worker"].get<int>(), 1 + t["tile"].get<int>() % 2) << t.dump();
-      for (const auto& w : j["workers"]) EXPECT_EQ(w["tiles"].get<int>(), 6);
+      for (const auto& t : j["per_tile"]) EXPECT_EQ(t["worker"].get<int>(), t["tile"].get<int>() % 3) << t.dump();
+      ASSERT_EQ(j["workers"].size(), 3u);
+      for (const auto& w : j["workers"]) EXPECT_EQ(w["tiles"].get<int>(), 4);
     }
   }
   ASSERT_GT(images[0].size(), 48u * 40u * 12u);

@@ -160,7 +160,8 @@ const auto* const kCleanUp = ::testing::AddGlobalTestEnvironment(std::make_uniqu
 
 }  // namespace
 
-// 92 meta-cells (many seams in every tile); -np 1 is one process, 2..4 a host and 1..3 workers.
+// 92 meta-cells (many seams in every tile); -np 1 is one process, 2..4 a host (rendering too) and
+// 1..3 workers.
 // 128x128 keeps the eight renders quick.
 TEST(RenderBluntFin, SameImageForEveryRankCountAndTiling) {
   const fs::path b0 = ingest("b0_small_metacells.hdf", "--metacell-size 2048");
@@ -169,7 +170,7 @@ TEST(RenderBluntFin, SameImageForEveryRankCountAndTiling) {
   for (int np = 2; np <= 4; ++np) {
     const std::string name = "np" + std::to_string(np);
     EXPECT_EQ(metacell::testing::read_file(render(b0, name, "--size 128x128 --tiles 4x3", np)), first) << name;
-    EXPECT_EQ(stats(name)["workers"].size(), static_cast<std::size_t>(np - 1)) << name;
+    EXPECT_EQ(stats(name)["workers"].size(), static_cast<std::size_t>(np)) << name;
   }
   for (const std::string tiles : {"1x1", "7x5", "16x16"}) {
     const std::string name = "tiles" + tiles;

@@ -466,7 +466,7 @@ TEST_F(Extreme, ImageOf1x1) {
 }
 
 // An 8192x8192 image: each worker renders into tile-sized buffers, so its peak memory stays far
-// below the 1 GiB the float image takes (the host alone assembles it). The bound asserted, 256 MiB,
+// below the 1 GiB the float image takes (the host alone assembles it, and renders tiles beside). The bound asserted, 256 MiB,
 // is the renderer's worker target; a worker holding the whole image would exceed it fourfold.
 TEST_F(Extreme, ImageOf8192x8192WorkerMemoryBoundedByTiles) {
   const metacell::TetMesh mesh = kuhn_grid(cube_axes(4), {{"Radius", radius}});
@@ -476,8 +476,10 @@ TEST_F(Extreme, ImageOf8192x8192WorkerMemoryBoundedByTiles) {
                                 png.string() + " --stats " + stats.string() + " --force");
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = nlohmann::json::parse(query_test::slurp(stats));
-  ASSERT_EQ(j["workers"].size(), 1u) << j.dump();
-  const auto worker_rss = j["workers"][0]["peak_rss_bytes"].get<std::int64_t>();
+  ASSERT_EQ(j["workers"].size(), 2u) << j.dump();  // the host renders tiles too, but it holds the image
+  ASSERT_EQ(j["workers"][1]["rank"].get<int>(), 1) << j.dump();
+  EXPECT_GT(j["workers"][1]["tiles"].get<int>(), 0) << j.dump();
+  const auto worker_rss = j["workers"][1]["peak_rss_bytes"].get<std::int64_t>();
   EXPECT_GT(worker_rss, 0);
 #if !defined(__SANITIZE_ADDRESS__)  // ASan's shadow memory inflates resident size
   EXPECT_LT(worker_rss, std::int64_t{256} << 20) << "the worker must not hold the whole image";

@@ -1,12 +1,15 @@
 // driver.cpp — the metacell-render command: options, tile self-scheduling over MPI, output files.
 //
 // One rank renders everything. With N >= 2 ranks, rank 0 hosts: it hands out one tile at a time
-// to whichever worker asks (paper §4: self-scheduling) and assembles the image; workers open the
-// container with independent MPI-IO and read only the meta-cells their tiles need. A tile's pixels
-// do not depend on which rank renders it, so the image is the same for every N. `--schedule static`
-// fixes the assignment instead: tile k goes to worker 1 + k mod (N - 1) (round-robin, which spreads
-// the costly middle of the picture over the workers better than contiguous blocks would); the
-// request/answer exchange is the same, only the host's choice of tile differs.
+// to whichever worker asks (paper §4: self-scheduling) and assembles the image, and it renders
+// tiles itself on a second thread (the host's scheduling is a few messages per tile, so leaving
+// its core idle would waste half of a two-core machine). Workers open the container with
+// independent MPI-IO and read only the meta-cells their tiles need. Tiles go out along runs of a
+// Hilbert curve (TileSchedule), so each renderer's tiles neighbour each other and its kept
+// meta-cells are reused. A tile's pixels do not depend on which rank renders it, so the image is
+// the same for every N. `--schedule static` fixes the assignment instead: tile k goes to renderer
+// k mod N (round-robin, renderer 0 being the host); the request/answer exchange is the same, only
+// the host's choice of tile differs.
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -18,6 +21,7 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <mutex>
 #include <thread>
 
 #include "metacell/render.hpp"
@@ -39,7 +43,7 @@ struct Options {
   int preint_size = 256;
   std::string test_fault;  // tests only: "kill" or "throw" in worker rank 1 after its first tile
   double azimuth = 0, elevation = 0, zoom = 1, cutoff = 0.999, opacity_scale = 1;
-  int views = 1, cache_mb = 128;
+  int views = 1, cache_mb = 96;
   bool ortho = false, reference = false, force = false, alpha = false, tet_clip = false, read_invisible = false;
 };
 
@@ -151,11 +155,12 @@ TileRecord unpack_stats(const double* h, int worker, const std::vector<Tile>& ti
   return r;
 }
 
-void copy_tile(const Tile& t, const float* src, Image& image) {
+void copy_tile(const Tile& t, const double* src, Image& image) {
   std::size_t k = 0;
   for (int y = t.y0; y < t.y1; ++y)
     for (int x = t.x0; x < t.x1; ++x, k += 4)
-      std::copy(src + k, src + k + 4, &image.rgba[4 * (std::size_t(y) * std::size_t(image.width) + std::size_t(x))]);
+      for (std::size_t c = 0; c < 4; ++c)
+        image.rgba[4 * (std::size_t(y) * std::size_t(image.width) + std::size_t(x)) + c] = static_cast<float>(src[k + c]);
 }
 
 Image blank(int w, int h) { return {w, h, std::vector<float>(4 * std::size_t(w) * std::size_t(h), 0.0f)}; }
@@ -174,33 +179,50 @@ MPI_Status probe_politely(int source, int tag) {
   return status;
 }
 
-// The next tile for `worker`, or -1 when it has none left. Dynamic: the next unassigned tile;
-// static: the next of its own round-robin share (tiles worker - 1, worker - 1 + workers, ...).
-class TileSchedule {
- public:
-  TileSchedule(int tiles, int workers, bool fixed)
-      : tiles_(tiles), workers_(workers), fixed_(fixed), next_(static_cast<std::size_t>(workers) + 1, 0) {
-    for (int w = 1; w <= workers; ++w) next_[static_cast<std::size_t>(w)] = w - 1;
+// Renders tiles of the view into `image` while the schedule has any for `renderer`. A tile's
+// result lands in its own pixels only, so several renderers may fill one image.
+void render_scheduled(TileRenderer& renderer, int renderer_id, int view, TileSchedule& schedule, std::mutex& lock,
+                      Image& image, std::vector<TileRecord>& records, double& busy) {
+  for (;;) {
+    int tile = -1;
+    {
+      const std::lock_guard<std::mutex> hold(lock);
+      tile = schedule.next(renderer_id);
+    }
+    if (tile < 0) return;
+    const auto start = Clock::now();
+    TileRecord r;
+    r.view = view;
+    r.tile = tile;
+    r.worker = 0;
+    r.box = renderer.tile(static_cast<std::size_t>(tile));
+    renderer.render(static_cast<std::size_t>(tile), image, r.stats);
+    r.seconds = seconds_since(start);
+    busy += r.seconds;
+    const std::lock_guard<std::mutex> hold(lock);
+    records.push_back(r);
   }
-  int next(int worker) {
-    int& k = fixed_ ? next_[static_cast<std::size_t>(worker)] : next_[0];
-    if (k >= tiles_) return -1;
-    const int tile = k;
-    k += fixed_ ? workers_ : 1;
-    return tile;
-  }
+}
 
- private:
-  int tiles_, workers_;
-  bool fixed_;
-  std::vector<int> next_;  // [0]: the shared counter; [w]: worker w's next own tile
-};
-
-// Host side of one view: hand out tiles, collect results, then release the workers.
-Image host_view(const Job& job, int ranks, std::vector<TileRecord>& records) {
+// Host side of one view: hand out tiles to the workers that ask and render tiles itself on a
+// second thread (`own`; it reads through its own serial reader, so only this thread calls MPI),
+// collect results, then release the workers.
+Image host_view(const Job& job, int view, int ranks, TileRenderer& own, std::vector<TileRecord>& records, double& busy) {
+  const View v(job.cameras[static_cast<std::size_t>(view)], job.width, job.height);
+  own.set_view(v);
   const std::vector<Tile> tiles = make_tiles(job.width, job.height, job.render.tiles_x, job.render.tiles_y);
   Image image = blank(job.width, job.height);
-  TileSchedule schedule(static_cast<int>(tiles.size()), ranks - 1, job.static_schedule);
+  TileSchedule schedule(std::clamp(job.render.tiles_x, 1, std::max(job.width, 1)),
+                        std::clamp(job.render.tiles_y, 1, std::max(job.height, 1)), ranks, job.static_schedule);
+  std::mutex lock;
+  std::exception_ptr failure;
+  std::thread host_renderer([&] {
+    try {
+      render_scheduled(own, 0, view, schedule, lock, image, records, busy);
+    } catch (...) {
+      failure = std::current_exception();
+    }
+  });
   int released = 0;
   std::vector<double> message;
   while (released < ranks - 1) {
@@ -209,16 +231,21 @@ Image host_view(const Job& job, int ranks, std::vector<TileRecord>& records) {
     MPI_Get_count(&status, MPI_DOUBLE, &count);
     message.resize(static_cast<std::size_t>(count));
     MPI_Recv(message.data(), count, MPI_DOUBLE, status.MPI_SOURCE, kTagRequest, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
-    if (count >= kHeader) {
-      TileRecord r = unpack_stats(message.data(), status.MPI_SOURCE, tiles);
-      std::vector<float> pixels(message.begin() + kHeader, message.end());
-      copy_tile(r.box, pixels.data(), image);
-      records.push_back(r);
+    int assign = -1;
+    {
+      const std::lock_guard<std::mutex> hold(lock);
+      if (count >= kHeader) {
+        TileRecord r = unpack_stats(message.data(), status.MPI_SOURCE, tiles);
+        copy_tile(r.box, message.data() + kHeader, image);
+        records.push_back(r);
+      }
+      assign = schedule.next(status.MPI_SOURCE);
     }
-    int assign = schedule.next(status.MPI_SOURCE);
     if (assign < 0) ++released;
     MPI_Send(&assign, 1, MPI_INT, status.MPI_SOURCE, kTagAssign, MPI_COMM_WORLD);
   }
+  host_renderer.join();
+  if (failure) std::rethrow_exception(failure);
   return image;
 }
 
@@ -256,23 +283,18 @@ void worker_view(const Job& job, int view, TileRenderer& renderer, double& busy,
   }
 }
 
-// Serial: one rank renders every tile (or the reference image).
+// Serial: one rank renders every tile (or the reference image), in the schedule's order.
 Image serial_view(const Job& job, int view, format::ContainerReader& reader, TileRenderer& renderer,
                   std::vector<TileRecord>& records) {
   const View v(job.cameras[static_cast<std::size_t>(view)], job.width, job.height);
   if (job.opt.reference) return render_reference(reader, job.field, job.tf, v);
   renderer.set_view(v);
   Image image = blank(job.width, job.height);
-  for (std::size_t i = 0; i < renderer.tile_count(); ++i) {
-    const auto start = Clock::now();
-    TileRecord r;
-    r.view = view;
-    r.tile = int(i);
-    r.box = renderer.tile(i);
-    renderer.render(i, image, r.stats);
-    r.seconds = seconds_since(start);
-    records.push_back(r);
-  }
+  TileSchedule schedule(std::clamp(job.render.tiles_x, 1, std::max(job.width, 1)),
+                        std::clamp(job.render.tiles_y, 1, std::max(job.height, 1)), 1, false);
+  std::mutex lock;
+  double busy = 0;
+  render_scheduled(renderer, 0, view, schedule, lock, image, records, busy);
   return image;
 }
 
@@ -351,7 +373,7 @@ void add_options(CLI::App& app, Options& o) {
                  "tiles WxH (default 16x16: a tile visits only the faces that reach it, so small tiles cost little "
                  "and keep their pixel lists in cache; 1x1 holds lists for the whole image)");
   app.add_option("--cache-mb", o.cache_mb,
-                 "per worker, keep read meta-cells (faces, per-view projection) up to this many MiB (default 128)")
+                 "per worker, keep read meta-cells (faces, per-view projection) up to this many MiB (default 96: a B2 worker stays under 256 MB)")
       ->check(CLI::Range(1, 1 << 20));
   app.add_option("--views", o.views, "render K views, 60 degrees apart in azimuth");
   app.add_option("--background", o.background, "R,G,B in 0..1 (or 0..255)");
@@ -372,8 +394,8 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--preint-size", o.preint_size, "pre-integration table samples per scalar axis (default 256)")
       ->check(CLI::Range(2, PreintegrationTable::kMaxSize));
   app.add_option("--schedule", o.schedule,
-                 "tiles to workers: dynamic (default, self-scheduling: the next tile to whoever asks) or static "
-                 "(round-robin: tile k to worker 1 + k mod workers)")
+                 "tiles to renderers (the host and the workers): dynamic (default, self-scheduling: the next tile "
+                 "of its Hilbert run to whoever asks) or static (round-robin: tile k to renderer k mod N, 0 = host)")
       ->check(CLI::IsMember({"dynamic", "static"}));
   app.add_flag("--force", o.force, "replace existing outputs");
   app.add_option("--test-worker-fault", o.test_fault, "tests only")->group("")->check(CLI::IsMember({"kill", "throw"}));
@@ -387,10 +409,11 @@ int render_all(const Job& job, int rank, int ranks, std::vector<TileRecord>& rec
   auto start = Clock::now();
   format::OpenOptions open;
   if (parallel && rank != 0) open = {format::IoMode::independent, worker_comm};
+  // The host renders too, reading serially on its own thread (see host_view).
   std::optional<format::ContainerReader> reader;
-  if (!parallel || rank != 0) reader.emplace(job.opt.input, open);  // the host reads nothing
+  reader.emplace(job.opt.input, open);
   std::optional<TileRenderer> renderer;
-  if (reader) renderer.emplace(*reader, job.field, job.tf, job.render);
+  renderer.emplace(*reader, job.field, job.tf, job.render);
   phases["open"] = seconds_since(start);
   double busy = 0;
   int tiles_done = 0;
@@ -406,7 +429,7 @@ int render_all(const Job& job, int rank, int ranks, std::vector<TileRecord>& rec
         write_seconds += seconds_since(start);
       }
     } else if (rank == 0) {
-      const Image image = host_view(job, ranks, records);
+      const Image image = host_view(job, v, ranks, *renderer, records, busy);
       render_seconds += seconds_since(start);
       start = Clock::now();
       write_outputs(job, v, image);
@@ -420,6 +443,10 @@ int render_all(const Job& job, int rank, int ranks, std::vector<TileRecord>& rec
   if (parallel) {
     double summary[3] = {busy, double(tiles_done), static_cast<double>(format::peak_rss_bytes())};
     if (rank == 0) {
+      int own_tiles = 0;
+      for (const auto& r : records) own_tiles += r.worker == 0 ? 1 : 0;
+      workers.push_back({{"rank", 0}, {"busy_seconds", busy}, {"tiles", own_tiles},
+                         {"peak_rss_bytes", std::int64_t(summary[2])}});
       for (int w = 1; w < ranks; ++w) {
         MPI_Recv(summary, 3, MPI_DOUBLE, w, kTagWorkerSummary, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
         workers.push_back({{"rank", w}, {"busy_seconds", summary[0]}, {"tiles", int(summary[1])},

@@ -28,18 +28,6 @@ void grid_lookup(TileGrid& g) {
       g.row_of_y[static_cast<std::size_t>(y - g.ys.front())] = j;
 }
 
-// Local vertex indices of face f (opposite vertex f) of a tet, sorted. Local order follows the
-// global ids (they increase), so this is also the order of the global key.
-std::array<std::uint32_t, 3> sorted_face(const std::array<std::int32_t, 4>& tet, int f) {
-  std::array<std::uint32_t, 3> k{static_cast<std::uint32_t>(tet[static_cast<std::size_t>((f + 1) % 4)]),
-                                 static_cast<std::uint32_t>(tet[static_cast<std::size_t>((f + 2) % 4)]),
-                                 static_cast<std::uint32_t>(tet[static_cast<std::size_t>((f + 3) % 4)])};
-  if (k[0] > k[1]) std::swap(k[0], k[1]);
-  if (k[1] > k[2]) std::swap(k[1], k[2]);
-  if (k[0] > k[1]) std::swap(k[0], k[1]);
-  return k;
-}
-
 // Face entries bucketed by their smallest vertex; within a bucket sorted by (k1, k2, tet/face).
 struct FaceEntry {
   std::uint32_t k1, k2, tet_face;
@@ -60,33 +48,42 @@ void add_holder(SeamState& state, std::size_t holders, bool nonflat, std::int32_
     }
 }
 
-// Pixel range of the points (unclipped; ints as the tile sweep clips them). False: reaches the eye.
-bool pixel_range(const Vec3& a, const Vec3& b, const Vec3& c, std::array<int, 4>& out) {
-  for (const Vec3* q : {&a, &b, &c})
-    if (!((*q)[2] > 1e-12)) return false;
-  const double x0 = std::min({a[0], b[0], c[0]}), x1 = std::max({a[0], b[0], c[0]});
-  const double y0 = std::min({a[1], b[1], c[1]}), y1 = std::max({a[1], b[1], c[1]});
-  out = covered_pixels(x0, y0, x1, y1);
-  return true;
+// Per point, its contribution to covered_pixels of any face through it: the lowest and highest
+// pixel index its x and y can reach, clamped to one pixel beyond the grid (clamping commutes with
+// the min and max over a face's points, so a face's box is exactly covered_pixels of its points'
+// box, clipped as tile_range needs it). `eye` marks points that reach the eye plane.
+struct PointPixels {
+  std::int16_t x0, y0, x1, y1;
+  bool eye;
+};
+
+PointPixels point_pixels(const Vec3& q, const TileGrid& g) {
+  if (!(q[2] > 1e-12)) return {0, 0, 0, 0, true};
+  const std::array<int, 4> px = covered_pixels(q[0], q[1], q[0], q[1]);
+  const auto cx = [&](int v) { return static_cast<std::int16_t>(std::clamp(v, g.xs.front() - 1, g.xs.back())); };
+  const auto cy = [&](int v) { return static_cast<std::int16_t>(std::clamp(v, g.ys.front() - 1, g.ys.back())); };
+  return {cx(px[0]), cy(px[1]), cx(px[2]), cy(px[3]), false};
 }
 
 // The grid tiles (column and row ranges, inclusive) a face's pixels reach; false when none.
-bool tile_range(const SweepMetaCell& m, std::uint32_t face, const TileGrid& g, std::array<int, 4>& out) {
+bool tile_range(const SweepMetaCell& m, const std::vector<PointPixels>& pixels, std::uint32_t face, const TileGrid& g,
+                std::array<int, 4>& out) {
   const auto& tet = m.cell.cells[face >> 2];
   const int f = static_cast<int>(face & 3);
-  const Vec3& a = m.projected[static_cast<std::size_t>(tet[static_cast<std::size_t>((f + 1) % 4)])];
-  const Vec3& b = m.projected[static_cast<std::size_t>(tet[static_cast<std::size_t>((f + 2) % 4)])];
-  const Vec3& c = m.projected[static_cast<std::size_t>(tet[static_cast<std::size_t>((f + 3) % 4)])];
-  std::array<int, 4> px;
-  if (!pixel_range(a, b, c, px)) {
+  const PointPixels& a = pixels[static_cast<std::size_t>(tet[static_cast<std::size_t>((f + 1) % 4)])];
+  const PointPixels& b = pixels[static_cast<std::size_t>(tet[static_cast<std::size_t>((f + 2) % 4)])];
+  const PointPixels& c = pixels[static_cast<std::size_t>(tet[static_cast<std::size_t>((f + 3) % 4)])];
+  if (a.eye || b.eye || c.eye) {
     out = {0, 0, g.columns() - 1, g.rows() - 1};
     return true;
   }
-  const int x0 = std::max(px[0], g.xs.front()), x1 = std::min(px[2], g.xs.back() - 1);
-  const int y0 = std::max(px[1], g.ys.front()), y1 = std::min(px[3], g.ys.back() - 1);
-  if (x0 > x1 || y0 > y1) return false;
-  out = {g.column_of_x[static_cast<std::size_t>(x0 - g.xs.front())], g.row_of_y[static_cast<std::size_t>(y0 - g.ys.front())],
-         g.column_of_x[static_cast<std::size_t>(x1 - g.xs.front())], g.row_of_y[static_cast<std::size_t>(y1 - g.ys.front())]};
+  const int lx = std::max<int>(std::min({a.x0, b.x0, c.x0}), g.xs.front());
+  const int hx = std::min<int>(std::max({a.x1, b.x1, c.x1}), g.xs.back() - 1);
+  const int ly = std::max<int>(std::min({a.y0, b.y0, c.y0}), g.ys.front());
+  const int hy = std::min<int>(std::max({a.y1, b.y1, c.y1}), g.ys.back() - 1);
+  if (lx > hx || ly > hy) return false;
+  out = {g.column_of_x[static_cast<std::size_t>(lx - g.xs.front())], g.row_of_y[static_cast<std::size_t>(ly - g.ys.front())],
+         g.column_of_x[static_cast<std::size_t>(hx - g.xs.front())], g.row_of_y[static_cast<std::size_t>(hy - g.ys.front())]};
   return true;
 }
 
@@ -98,7 +95,30 @@ double face_near(const SweepMetaCell& m, std::uint32_t face) {
                    m.projected[static_cast<std::size_t>(tet[static_cast<std::size_t>((f + 3) % 4)])][2]});
 }
 
+// Screen distance (pixels) between a meta-cell's projected box and a tile; 0 if they overlap.
+double box_tile_gap(const ProjectedBox& b, const Tile& t) {
+  if (b.behind_eye) return 0;
+  const double dx = std::max({0.0, t.x0 - b.x1, b.x0 - t.x1}), dy = std::max({0.0, t.y0 - b.y1, b.y0 - t.y1});
+  return std::max(dx, dy);
+}
+
 }  // namespace
+
+ZeroOpacity::ZeroOpacity(const TransferFunction& tf) {
+  const auto& x = tf.opacity_x;
+  const auto& tau = tf.opacity;
+  if (x.empty()) return;
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  if (tau.front() == 0) add(-kInf, x.front());
+  for (std::size_t i = 0; i + 1 < x.size(); ++i)
+    if (tau[i] == 0 && tau[i + 1] == 0) add(x[i], x[i + 1]);
+  if (tau.back() == 0) add(x.back(), kInf);
+}
+
+void ZeroOpacity::add(double a, double b) {
+  if (!intervals_.empty() && intervals_.back().second == a) intervals_.back().second = b;
+  else intervals_.emplace_back(a, b);
+}
 
 std::array<int, 4> covered_pixels(double x0, double y0, double x1, double y1) {
   const auto lo = [](double v) { return static_cast<int>(std::clamp(std::ceil(v - 0.5 - kPixelMargin), -1e9, 1e9)); };
@@ -132,10 +152,43 @@ TileGrid single_tile_grid(const Tile& tile) {
   return g;
 }
 
+std::size_t SeamRegistry::hash(const std::array<std::uint32_t, 3>& k) {
+  std::uint64_t h = (std::uint64_t{k[0]} << 32 | k[1]) * 0x9e3779b97f4a7c15ull ^ std::uint64_t{k[2]} * 0xc2b2ae3d27d4eb4full;
+  h ^= h >> 29;  // the table masks low bits: mix the high ones down
+  h *= 0xbf58476d1ce4e5b9ull;
+  return static_cast<std::size_t>(h ^ (h >> 32));
+}
+
 std::uint32_t SeamRegistry::index(const FaceKey& key) {
-  const auto [it, inserted] = index_.try_emplace(key, static_cast<std::uint32_t>(states_.size()));
-  if (inserted) states_.emplace_back();
-  return it->second;
+  std::array<std::uint32_t, 3> k;
+  for (std::size_t i = 0; i < 3; ++i) {
+    if (key[i] < 0 || key[i] > std::int64_t{0xffffffff})
+      throw RenderError("global point id " + std::to_string(key[i]) + " does not fit the renderer's 32-bit seam keys");
+    k[i] = static_cast<std::uint32_t>(key[i]);
+  }
+  if (4 * (states_.size() + 1) > 3 * slots_.size()) grow();
+  const std::size_t mask = slots_.size() - 1;
+  for (std::size_t i = hash(k) & mask;; i = (i + 1) & mask) {
+    Slot& slot = slots_[i];
+    if (slot.value == kNoSeam) {
+      slot = {k, static_cast<std::uint32_t>(states_.size())};
+      states_.emplace_back();
+      return slot.value;
+    }
+    if (slot.key == k) return slot.value;
+  }
+}
+
+void SeamRegistry::grow() {
+  std::vector<Slot> old = std::move(slots_);
+  slots_.assign(std::max<std::size_t>(1024, 2 * old.size()), Slot{});
+  const std::size_t mask = slots_.size() - 1;
+  for (const Slot& s : old) {
+    if (s.value == kNoSeam) continue;
+    std::size_t i = hash(s.key) & mask;
+    while (slots_[i].value != kNoSeam) i = (i + 1) & mask;
+    slots_[i] = s;
+  }
 }
 
 std::size_t SweepMetaCell::bytes() const {
@@ -144,32 +197,70 @@ std::size_t SweepMetaCell::bytes() const {
   return sizeof(*this) + vector_bytes(cell.points) + vector_bytes(cell.global_ids) + vector_bytes(cell.cells) +
          vector_bytes(cell.boundary_faces) + field_bytes + vector_bytes(flat) + vector_bytes(face_tet) +
          vector_bytes(face_seam) + vector_bytes(face_shared) + vector_bytes(projected) + vector_bytes(bin_start) +
-         vector_bytes(bin_faces);
+         vector_bytes(bin_faces) + vector_bytes(bin_sorted);
 }
 
-void build_faces(SweepMetaCell& m, SeamRegistry& seams, bool first_read) {
+void build_faces(SweepMetaCell& m, SeamRegistry& seams, bool first_read, const ZeroOpacity* zero) {
   const auto& tets = m.cell.cells;
   const std::size_t n = tets.size(), points = m.cell.points.size();
   if (n >= (std::size_t{1} << 30)) throw RenderError("meta-cell " + std::to_string(m.id) + ": too many cells to render");
   m.flat.assign(n, 0);
+  thread_local std::vector<std::int32_t> zone;  // per tet: the zero interval holding its scalars, or -1
+  zone.assign(n, -1);
+  const std::vector<double>& scalar = m.cell.fields[0];
   for (std::size_t c = 0; c < n; ++c) {
     std::array<Vec3, 4> p;
-    for (int k = 0; k < 4; ++k) p[static_cast<std::size_t>(k)] = m.cell.points[static_cast<std::size_t>(tets[c][static_cast<std::size_t>(k)])];
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    for (int k = 0; k < 4; ++k) {
+      const auto v = static_cast<std::size_t>(tets[c][static_cast<std::size_t>(k)]);
+      p[static_cast<std::size_t>(k)] = m.cell.points[v];
+      lo = std::min(lo, scalar[v]);
+      hi = std::max(hi, scalar[v]);
+    }
     m.flat[c] = zero_volume(p) ? 1 : 0;
+    if (zero) zone[c] = zero->interval_of(lo, hi);
   }
-  // Counting sort by the smallest vertex, then a small sort per bucket.
-  std::vector<std::uint32_t> start(points + 1, 0);
-  for (std::size_t c = 0; c < n; ++c)
-    for (int f = 0; f < 4; ++f) ++start[sorted_face(tets[c], f)[0] + 1];
+  // Counting sort by the smallest vertex, then a small sort per bucket. Each tet's vertices are
+  // sorted once: the face opposite its smallest vertex starts at the second smallest, the other
+  // three at the smallest. Buffers are kept per thread (fresh megabytes page-fault every read).
+  thread_local std::vector<std::array<std::uint32_t, 4>> sorted;  // per tet: local ids, ascending
+  thread_local std::vector<std::uint8_t> opposite;               // per tet: 2 bits per sorted slot
+  thread_local std::vector<std::uint32_t> start;
+  thread_local std::vector<FaceEntry> entries;
+  sorted.resize(n);
+  opposite.resize(n);
+  start.assign(points + 1, 0);
+  for (std::size_t c = 0; c < n; ++c) {
+    std::array<std::uint64_t, 4> v;  // local id << 2 | slot in the tet
+    for (std::uint32_t k = 0; k < 4; ++k) v[k] = std::uint64_t{static_cast<std::uint32_t>(tets[c][k])} << 2 | k;
+    const auto order = [&](std::size_t i, std::size_t j) {
+      if (v[i] > v[j]) std::swap(v[i], v[j]);
+    };
+    order(0, 1), order(2, 3), order(0, 2), order(1, 3), order(1, 2);
+    std::uint8_t slots = 0;
+    for (std::size_t k = 0; k < 4; ++k) {
+      sorted[c][k] = static_cast<std::uint32_t>(v[k] >> 2);
+      slots = static_cast<std::uint8_t>(slots | (v[k] & 3) << (2 * k));
+    }
+    opposite[c] = slots;
+    start[sorted[c][0] + 1] += 3;
+    start[sorted[c][1] + 1] += 1;
+  }
   for (std::size_t i = 0; i < points; ++i) start[i + 1] += start[i];
-  std::vector<FaceEntry> entries(4 * n);
+  entries.resize(4 * n);
   {
-    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
-    for (std::size_t c = 0; c < n; ++c)
-      for (int f = 0; f < 4; ++f) {
-        const auto k = sorted_face(tets[c], f);
-        entries[fill[k[0]]++] = {k[1], k[2], static_cast<std::uint32_t>(c << 2) | static_cast<std::uint32_t>(f)};
-      }
+    thread_local std::vector<std::uint32_t> fill;
+    fill.assign(start.begin(), start.end() - 1);
+    for (std::size_t c = 0; c < n; ++c) {
+      const auto& s = sorted[c];
+      const auto face = [&](std::size_t dropped) {
+        return static_cast<std::uint32_t>(c << 2) | ((opposite[c] >> (2 * dropped)) & 3u);
+      };
+      entries[fill[s[1]]++] = {s[2], s[3], face(0)};
+      entries[fill[s[0]]++] = {s[2], s[3], face(1)};
+      entries[fill[s[0]]++] = {s[1], s[3], face(2)};
+      entries[fill[s[0]]++] = {s[1], s[2], face(3)};
+    }
   }
   m.face_tet.clear();
   m.face_seam.clear();
@@ -192,14 +283,20 @@ void build_faces(SweepMetaCell& m, SeamRegistry& seams, bool first_read) {
       }
       const auto holders = static_cast<std::size_t>(next - group);
       // A face one tet here holds may have its other side in another meta-cell: counted by key
-      // over the meta-cells read (as a single tile's sweep counts them), not from boundary flags.
+      // over the meta-cells read (as a single tile's sweep counts them). Only the mesh boundary is
+      // known in advance (BoundaryFaces: no other cell anywhere holds the face).
+      const bool mesh_boundary =
+          holders == 1 && !any_flat && m.cell.boundary_faces.size() == n &&
+          ((m.cell.boundary_faces[group->tet_face >> 2] >> (group->tet_face & 3)) & 1) != 0;
       std::uint32_t seam = kNoSeam;
-      if (holders == 1 || any_flat) {
+      if ((holders == 1 || any_flat) && !mesh_boundary) {
         seam = seams.index({m.cell.global_ids[k0], m.cell.global_ids[group->k1], m.cell.global_ids[group->k2]});
         if (first_read) add_holder(seams[seam], holders, first_nonflat != kNoSeam, metacell);
         if (first_read) seams.touch();
       }
-      if (first_nonflat != kNoSeam) {
+      const bool hidden = holders == 2 && seam == kNoSeam && zone[group->tet_face >> 2] >= 0 &&
+                          zone[group->tet_face >> 2] == zone[(group + 1)->tet_face >> 2];
+      if (first_nonflat != kNoSeam && !hidden) {
         m.face_tet.push_back(first_nonflat);
         m.face_seam.push_back(seam);
         m.face_shared.push_back(holders >= 2 ? 1 : 0);
@@ -210,6 +307,9 @@ void build_faces(SweepMetaCell& m, SeamRegistry& seams, bool first_read) {
   m.face_tet.shrink_to_fit();
   m.face_seam.shrink_to_fit();
   m.face_shared.shrink_to_fit();
+  // Global ids and boundary flags served only to build the faces: the cache holds more without them.
+  m.cell.global_ids = {};
+  m.cell.boundary_faces = {};
 }
 
 void project_for_view(SweepMetaCell& m, const View& view, const TileGrid& grid, std::uint64_t serial) {
@@ -220,27 +320,49 @@ void project_for_view(SweepMetaCell& m, const View& view, const TileGrid& grid, 
     m.projected[i] = view.project(m.cell.points[i]);
     if (!(m.projected[i][2] > 1e-12)) m.reaches_eye = true;
   }
-  // Faces by nearest depth, then distributed (stably) into the tiles they reach.
-  thread_local std::vector<std::pair<double, std::uint32_t>> order;
-  order.resize(m.face_tet.size());
-  for (std::size_t f = 0; f < order.size(); ++f) order[f] = {face_near(m, m.face_tet[f]), static_cast<std::uint32_t>(f)};
-  std::sort(order.begin(), order.end());
+  // Faces distributed into the tiles they reach, in face order; each bin is put in depth order
+  // only when a tile asks for it (sort_bin): most bins of a meta-cell go to other workers.
   const std::size_t tiles = grid.count();
   const auto columns = static_cast<std::size_t>(grid.columns());
+  thread_local std::vector<PointPixels> pixels;
+  pixels.resize(m.projected.size());
+  for (std::size_t i = 0; i < pixels.size(); ++i) pixels[i] = point_pixels(m.projected[i], grid);
+  thread_local std::vector<std::array<int, 4>> reach;
+  reach.resize(m.face_tet.size());
   m.bin_start.assign(tiles + 1, 0);
-  std::array<int, 4> r;
-  for (const auto& [near, f] : order)
-    if (tile_range(m, m.face_tet[f], grid, r))
-      for (int j = r[1]; j <= r[3]; ++j)
-        for (int i = r[0]; i <= r[2]; ++i) ++m.bin_start[static_cast<std::size_t>(j) * columns + static_cast<std::size_t>(i) + 1];
+  for (std::size_t f = 0; f < reach.size(); ++f) {
+    auto& r = reach[f];
+    if (!tile_range(m, pixels, m.face_tet[f], grid, r)) {
+      r = {1, 0, 0, 0};  // empty
+      continue;
+    }
+    for (int j = r[1]; j <= r[3]; ++j)
+      for (int i = r[0]; i <= r[2]; ++i) ++m.bin_start[static_cast<std::size_t>(j) * columns + static_cast<std::size_t>(i) + 1];
+  }
   for (std::size_t t = 0; t < tiles; ++t) m.bin_start[t + 1] += m.bin_start[t];
   m.bin_faces.resize(m.bin_start[tiles]);
   thread_local std::vector<std::uint32_t> fill;
   fill.assign(m.bin_start.begin(), m.bin_start.end() - 1);
-  for (const auto& [near, f] : order)
-    if (tile_range(m, m.face_tet[f], grid, r))
-      for (int j = r[1]; j <= r[3]; ++j)
-        for (int i = r[0]; i <= r[2]; ++i) m.bin_faces[fill[static_cast<std::size_t>(j) * columns + static_cast<std::size_t>(i)]++] = f;
+  for (std::size_t f = 0; f < reach.size(); ++f) {
+    const auto& r = reach[f];
+    for (int j = r[1]; j <= r[3]; ++j)
+      for (int i = r[0]; i <= r[2]; ++i)
+        m.bin_faces[fill[static_cast<std::size_t>(j) * columns + static_cast<std::size_t>(i)]++] = static_cast<std::uint32_t>(f);
+  }
+  m.bin_sorted.assign(tiles, 0);
+}
+
+void sort_bin(SweepMetaCell& m, std::size_t tile) {
+  if (m.bin_sorted[tile]) return;
+  m.bin_sorted[tile] = 1;
+  // By nearest depth, then face index: the sweep's forced compositing relies on depth order.
+  thread_local std::vector<std::pair<double, std::uint32_t>> order;
+  const auto begin = m.bin_faces.begin() + m.bin_start[tile], end = m.bin_faces.begin() + m.bin_start[tile + 1];
+  order.clear();
+  for (auto it = begin; it != end; ++it) order.emplace_back(face_near(m, m.face_tet[*it]), *it);
+  std::sort(order.begin(), order.end());
+  auto out = begin;
+  for (const auto& entry : order) *out++ = entry.second;
 }
 
 ProjectedBox project_box(const format::Bounds& b, const View& view) {
@@ -263,7 +385,7 @@ ProjectedBox project_box(const format::Bounds& b, const View& view) {
 SweepScene::SweepScene(format::ContainerReader& reader, std::size_t field, const TransferFunction& tf,
                        const RenderOptions& options)
     : reader_(reader), field_(field), tf_(tf), options_(options),
-      integrator_(tf, options.kernel, options.preint_size) {
+      integrator_(tf, options.kernel, options.preint_size), zero_(tf) {
   const auto& table = reader.table();
   visible_.assign(table.size(), 0);
   registered_.assign(table.size(), 0);
@@ -312,15 +434,29 @@ std::vector<SweepEvent> SweepScene::candidates(const Tile& tile, TileStats& stat
   return out;
 }
 
-void SweepScene::evict_to_fit() {
+void SweepScene::evict_to_fit(std::size_t tile) {
+  // Tiles arrive in a spatially coherent order, so the meta-cell farthest from the current tile is
+  // the one least likely to be needed soon. Among those the tile overlaps (a tile's meta-cells can
+  // outnumber what fits), the most recently used goes first: under a cyclic pass over more items
+  // than fit, that keeps the others for the next tile, where least-recently-used would keep none.
+  const Tile t = grid_.tile(tile);
   while (kept_.size() > 1 && kept_bytes_ > options_.cache_bytes) {
-    kept_bytes_ -= kept_.back()->bytes();
-    where_.erase(kept_.back()->id);
-    kept_.pop_back();
+    auto victim = std::next(kept_.begin());
+    double worst = -1;
+    for (auto it = std::next(kept_.begin()); it != kept_.end(); ++it) {
+      const double gap = box_tile_gap(boxes_[static_cast<std::size_t>((*it)->id)], t);
+      if (gap > worst) {
+        worst = gap;
+        victim = it;
+      }
+    }
+    kept_bytes_ -= (*victim)->bytes();
+    where_.erase((*victim)->id);
+    kept_.erase(victim);
   }
 }
 
-const SweepMetaCell& SweepScene::get(std::int64_t id, TileStats& stats) {
+const SweepMetaCell& SweepScene::get(std::int64_t id, std::size_t tile, TileStats& stats) {
   ++stats.metacells_read;
   auto found = where_.find(id);
   if (found == where_.end()) {
@@ -333,7 +469,7 @@ const SweepMetaCell& SweepScene::get(std::int64_t id, TileStats& stats) {
     stats.bytes_read += reader_.stats().bytes_read - bytes_before;
     stats.seconds_read += seconds_since(start);
     const auto build = Clock::now();
-    build_faces(*m, seams_, !registered_[static_cast<std::size_t>(id)]);
+    build_faces(*m, seams_, !registered_[static_cast<std::size_t>(id)], options_.skip_invisible ? &zero_ : nullptr);
     registered_[static_cast<std::size_t>(id)] = 1;
     stats.seconds_project += seconds_since(build);
     kept_.push_front(std::move(m));
@@ -343,14 +479,13 @@ const SweepMetaCell& SweepScene::get(std::int64_t id, TileStats& stats) {
     kept_.splice(kept_.begin(), kept_, found->second);
   }
   SweepMetaCell& m = *kept_.front();
-  if (m.view_serial != serial_) {
-    const auto start = Clock::now();
-    kept_bytes_ -= m.bytes();
-    project_for_view(m, *view_, grid_, serial_);
-    kept_bytes_ += m.bytes();
-    stats.seconds_project += seconds_since(start);
-  }
-  evict_to_fit();  // never the front: the meta-cell handed out
+  const auto start = Clock::now();
+  kept_bytes_ -= m.bytes();
+  if (m.view_serial != serial_) project_for_view(m, *view_, grid_, serial_);
+  sort_bin(m, tile);
+  kept_bytes_ += m.bytes();
+  stats.seconds_project += seconds_since(start);
+  evict_to_fit(tile);  // never the front: the meta-cell handed out
   return *kept_.front();
 }
 

@@ -20,6 +20,7 @@
 #include <memory>
 #include <optional>
 #include <unordered_map>
+#include <algorithm>
 #include <vector>
 
 #include "tet_geometry.hpp"
@@ -48,14 +49,27 @@ TileGrid uniform_grid(int width, int height, int tiles_x, int tiles_y);
 // One tile alone.
 TileGrid single_tile_grid(const Tile& tile);
 
-using FaceKey = std::array<std::int64_t, 3>;  // sorted global vertex ids
-struct FaceKeyHash {
-  std::size_t operator()(const FaceKey& k) const {
-    std::size_t h = 1469598103934665603ull;
-    for (auto v : k) h = (h ^ static_cast<std::size_t>(v)) * 1099511628211ull;
-    return h;
+// The scalar intervals where the attenuation is zero (between two zero control points, or beyond
+// an end point of zero). A segment whose scalar stays inside one adds exactly nothing (zero
+// opacity and zero emission), so neither the transfer function nor the kernel is evaluated.
+class ZeroOpacity {
+ public:
+  ZeroOpacity() = default;
+  explicit ZeroOpacity(const TransferFunction& tf);
+  // The interval holding all of [lo, hi], or -1.
+  int interval_of(double lo, double hi) const {
+    for (std::size_t k = 0; k < intervals_.size(); ++k)
+      if (lo >= intervals_[k].first && hi <= intervals_[k].second) return static_cast<int>(k);
+    return -1;
   }
+  bool covers(double s0, double s1) const { return interval_of(std::min(s0, s1), std::max(s0, s1)) >= 0; }
+
+ private:
+  void add(double a, double b);
+  std::vector<std::pair<double, double>> intervals_;
 };
+
+using FaceKey = std::array<std::int64_t, 3>;  // sorted global vertex ids
 
 // Holders of one seam face over the meta-cells read so far this run.
 struct SeamState {
@@ -63,6 +77,9 @@ struct SeamState {
   std::array<std::int32_t, 2> nonflat{-1, -1};  // meta-cells holding it with a tet of non-zero volume
 };
 
+// Open addressing over a flat array of 16-byte slots (linear probing, load at most 3/4): on B2 a
+// worker registers ~0.5 M faces, which a node-based map held in ~100 MB and this in ~12 MB.
+// Global point ids must fit in 32 bits here (4 G points).
 class SeamRegistry {
  public:
   std::uint32_t index(const FaceKey& key);
@@ -71,10 +88,17 @@ class SeamRegistry {
   std::uint64_t epoch() const { return epoch_; }
   void touch() { ++epoch_; }
   const SeamState& operator[](std::uint32_t i) const { return states_[i]; }
-  std::size_t bytes() const { return states_.capacity() * sizeof(SeamState) + index_.size() * 64; }
+  std::size_t size() const { return states_.size(); }
+  std::size_t bytes() const { return states_.capacity() * sizeof(SeamState) + slots_.capacity() * sizeof(Slot); }
 
  private:
-  std::unordered_map<FaceKey, std::uint32_t, FaceKeyHash> index_;
+  struct Slot {
+    std::array<std::uint32_t, 3> key{};
+    std::uint32_t value = kNoSeam;
+  };
+  static std::size_t hash(const std::array<std::uint32_t, 3>& k);
+  void grow();
+  std::vector<Slot> slots_;
   std::vector<SeamState> states_;
   std::uint64_t epoch_ = 0;
 };
@@ -95,15 +119,21 @@ struct SweepMetaCell {
   std::vector<Vec3> projected;
   bool reaches_eye = false;
   std::vector<std::uint32_t> bin_start, bin_faces;
+  std::vector<std::uint8_t> bin_sorted;  // per tile: its bin is in depth order (sort_bin)
 
   std::size_t bytes() const;
 };
 
 // Builds the faces of a freshly read meta-cell; `first_read` adds its holders to the registry
-// (a meta-cell read again after eviction must not count twice).
-void build_faces(SweepMetaCell& m, SeamRegistry& seams, bool first_read);
+// (a meta-cell read again after eviction must not count twice). With `zero` given, a face between
+// two tets of the meta-cell whose scalars all lie in one zero-attenuation interval is left out:
+// the crossings on either side of it bound segments inside that interval, which add nothing with
+// or without it.
+void build_faces(SweepMetaCell& m, SeamRegistry& seams, bool first_read, const ZeroOpacity* zero);
 // Projects the points and bins the faces for a view.
 void project_for_view(SweepMetaCell& m, const View& view, const TileGrid& grid, std::uint64_t serial);
+// Puts one tile's bin in order of nearest depth (then face index), once per view.
+void sort_bin(SweepMetaCell& m, std::size_t tile);
 
 // A meta-cell's box as seen by the view: conservative overlap with tiles and its nearest depth.
 struct ProjectedBox {
@@ -115,7 +145,7 @@ struct ProjectedBox {
 };
 ProjectedBox project_box(const format::Bounds& b, const View& view);
 
-// Everything a worker keeps between tiles: the meta-cells (LRU within a byte budget), the seam
+// Everything a worker keeps between tiles: the meta-cells (within a byte budget), the seam
 // registry, and the current view's meta-cell boxes and front-to-back ranks.
 class SweepScene {
  public:
@@ -129,8 +159,8 @@ class SweepScene {
   const SegmentIntegrator& integrator() const { return integrator_; }
   // The visible meta-cells overlapping the tile, by nearest depth (then id); counts into stats.
   std::vector<SweepEvent> candidates(const Tile& tile, TileStats& stats) const;
-  // The meta-cell ready for this view, read from the file only if not kept.
-  const SweepMetaCell& get(std::int64_t id, TileStats& stats);
+  // The meta-cell ready for this view and tile, read from the file only if not kept.
+  const SweepMetaCell& get(std::int64_t id, std::size_t tile, TileStats& stats);
   // Front-to-back position of a meta-cell in the current view (visible ones only).
   std::int32_t rank(std::int64_t id) const { return rank_[static_cast<std::size_t>(id)]; }
   const SeamRegistry& seams() const { return seams_; }
@@ -139,13 +169,14 @@ class SweepScene {
   std::size_t field() const { return field_; }
 
  private:
-  void evict_to_fit();
+  void evict_to_fit(std::size_t tile);
 
   format::ContainerReader& reader_;
   std::size_t field_;
   const TransferFunction& tf_;
   RenderOptions options_;
   SegmentIntegrator integrator_;
+  ZeroOpacity zero_;
   std::optional<View> view_;
   TileGrid grid_;
   std::uint64_t serial_ = 0;

@@ -57,37 +57,6 @@ struct Crossing {
 
 constexpr std::size_t kListCap = 64;  // VTK's ZSweep forces compositing beyond this
 
-// The scalar intervals where the attenuation is zero (between two zero control points, or beyond
-// an end point of zero). A segment whose scalar stays inside one adds exactly nothing (zero
-// opacity and zero emission), so neither the transfer function nor the kernel is evaluated.
-class ZeroOpacity {
- public:
-  ZeroOpacity() = default;
-  explicit ZeroOpacity(const TransferFunction& tf) {
-    const auto& x = tf.opacity_x;
-    const auto& tau = tf.opacity;
-    if (x.empty()) return;
-    constexpr double kInf = std::numeric_limits<double>::infinity();
-    if (tau.front() == 0) add(-kInf, x.front());
-    for (std::size_t i = 0; i + 1 < x.size(); ++i)
-      if (tau[i] == 0 && tau[i + 1] == 0) add(x[i], x[i + 1]);
-    if (tau.back() == 0) add(x.back(), kInf);
-  }
-  bool covers(double s0, double s1) const {
-    const double lo = std::min(s0, s1), hi = std::max(s0, s1);
-    for (const auto& [a, b] : intervals_)
-      if (lo >= a && hi <= b) return true;
-    return false;
-  }
-
- private:
-  void add(double a, double b) {
-    if (!intervals_.empty() && intervals_.back().second == a) intervals_.back().second = b;
-    else intervals_.emplace_back(a, b);
-  }
-  std::vector<std::pair<double, double>> intervals_;
-};
-
 // Per-pixel state of the tile being swept; reused from tile to tile.
 class FaceBuffer {
  public:
@@ -349,7 +318,7 @@ void sweep_faces(SweepScene& scene, std::size_t tile_index, Image& image, TileSt
       stats.terminated_early = true;
       break;
     }
-    const SweepMetaCell& metacell = scene.get(e.id, stats);
+    const SweepMetaCell& metacell = scene.get(e.id, tile_index, stats);
     start = Clock::now();
     stats.fragments += buffer.add_metacell(scene, metacell, tile_index, next_event, stats.compositing_passes);
     stats.seconds_project += seconds_since(start);

@@ -214,7 +214,7 @@ struct RenderOptions {
   bool skip_invisible = true;
   // A TileRenderer keeps read meta-cells (faces, and per view their projection binned into tiles)
   // up to about this many bytes, so tiles and views sharing a meta-cell read and project it once.
-  std::size_t cache_bytes = std::size_t{128} << 20;
+  std::size_t cache_bytes = std::size_t{96} << 20;
   // The segment kernel (exact: the closed forms and quadrature of src/ray_integral.cpp) and the
   // pre-integration table's samples per scalar axis.
   IntegrationKernel kernel = IntegrationKernel::exact;
@@ -258,6 +258,32 @@ class TileRenderer {
  private:
   struct State;
   std::unique_ptr<State> state_;
+};
+
+// Tile indices (row-major, as TileRenderer numbers them) along a Hilbert curve: neighbours in the
+// order are neighbours on screen, so consecutive tiles share most of their meta-cells.
+std::vector<int> hilbert_tile_order(int columns, int rows);
+
+// Which tile a renderer takes next. Dynamic (self-scheduling): the Hilbert order is cut into one
+// run per renderer; each takes the next tile of its own run and, when that is empty, the back half
+// of the longest run left, so every renderer keeps moving through neighbouring tiles (and kept
+// meta-cells) until the very end. Static: tile k (row-major) goes to renderer k mod renderers.
+class TileSchedule {
+ public:
+  TileSchedule(int columns, int rows, int renderers, bool fixed);
+  // The next tile for renderer r (0-based), or -1 when none is left for it.
+  int next(int renderer);
+
+ private:
+  struct Run {
+    std::size_t begin = 0, end = 0;  // into order_
+  };
+  std::vector<int> order_;
+  std::vector<Run> runs_;
+  bool fixed_;
+  int renderers_;
+  std::vector<int> fixed_next_;
+  int tiles_;
 };
 
 // Renders one tile into `image` (which must have the view's size). The meta-cells overlapping the
