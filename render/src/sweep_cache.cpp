@@ -48,15 +48,6 @@ void add_holder(SeamState& state, std::size_t holders, bool nonflat, std::int32_
     }
 }
 
-// Per point, its contribution to covered_pixels of any face through it: the lowest and highest
-// pixel index its x and y can reach, clamped to one pixel beyond the grid (clamping commutes with
-// the min and max over a face's points, so a face's box is exactly covered_pixels of its points'
-// box, clipped as tile_range needs it). `eye` marks points that reach the eye plane.
-struct PointPixels {
-  std::int16_t x0, y0, x1, y1;
-  bool eye;
-};
-
 PointPixels point_pixels(const Vec3& q, const TileGrid& g) {
   if (!(q[2] > 1e-12)) return {0, 0, 0, 0, true};
   const std::array<int, 4> px = covered_pixels(q[0], q[1], q[0], q[1]);
@@ -65,26 +56,18 @@ PointPixels point_pixels(const Vec3& q, const TileGrid& g) {
   return {cx(px[0]), cy(px[1]), cx(px[2]), cy(px[3]), false};
 }
 
-// The grid tiles (column and row ranges, inclusive) a face's pixels reach; false when none.
-bool tile_range(const SweepMetaCell& m, const std::vector<PointPixels>& pixels, std::uint32_t face, const TileGrid& g,
-                std::array<int, 4>& out) {
+// Whether a face's pixels reach the tile.
+bool face_reaches(const SweepMetaCell& m, std::uint32_t face, const Tile& t) {
   const auto& tet = m.cell.cells[face >> 2];
   const int f = static_cast<int>(face & 3);
-  const PointPixels& a = pixels[static_cast<std::size_t>(tet[static_cast<std::size_t>((f + 1) % 4)])];
-  const PointPixels& b = pixels[static_cast<std::size_t>(tet[static_cast<std::size_t>((f + 2) % 4)])];
-  const PointPixels& c = pixels[static_cast<std::size_t>(tet[static_cast<std::size_t>((f + 3) % 4)])];
-  if (a.eye || b.eye || c.eye) {
-    out = {0, 0, g.columns() - 1, g.rows() - 1};
-    return true;
-  }
-  const int lx = std::max<int>(std::min({a.x0, b.x0, c.x0}), g.xs.front());
-  const int hx = std::min<int>(std::max({a.x1, b.x1, c.x1}), g.xs.back() - 1);
-  const int ly = std::max<int>(std::min({a.y0, b.y0, c.y0}), g.ys.front());
-  const int hy = std::min<int>(std::max({a.y1, b.y1, c.y1}), g.ys.back() - 1);
-  if (lx > hx || ly > hy) return false;
-  out = {g.column_of_x[static_cast<std::size_t>(lx - g.xs.front())], g.row_of_y[static_cast<std::size_t>(ly - g.ys.front())],
-         g.column_of_x[static_cast<std::size_t>(hx - g.xs.front())], g.row_of_y[static_cast<std::size_t>(hy - g.ys.front())]};
-  return true;
+  const PointPixels& a = m.pixels[static_cast<std::size_t>(tet[static_cast<std::size_t>((f + 1) % 4)])];
+  const PointPixels& b = m.pixels[static_cast<std::size_t>(tet[static_cast<std::size_t>((f + 2) % 4)])];
+  const PointPixels& c = m.pixels[static_cast<std::size_t>(tet[static_cast<std::size_t>((f + 3) % 4)])];
+  if (a.eye || b.eye || c.eye) return true;
+  const int x0 = std::min({a.x0, b.x0, c.x0}), x1 = std::max({a.x1, b.x1, c.x1});
+  const int y0 = std::min({a.y0, b.y0, c.y0}), y1 = std::max({a.y1, b.y1, c.y1});
+  // An empty box (no pixel centre between the points) reaches no tile.
+  return x0 <= x1 && y0 <= y1 && x0 < t.x1 && x1 >= t.x0 && y0 < t.y1 && y1 >= t.y0;
 }
 
 double face_near(const SweepMetaCell& m, std::uint32_t face) {
@@ -196,8 +179,7 @@ std::size_t SweepMetaCell::bytes() const {
   for (const auto& f : cell.fields) field_bytes += vector_bytes(f);
   return sizeof(*this) + vector_bytes(cell.points) + vector_bytes(cell.global_ids) + vector_bytes(cell.cells) +
          vector_bytes(cell.boundary_faces) + field_bytes + vector_bytes(flat) + vector_bytes(face_tet) +
-         vector_bytes(face_seam) + vector_bytes(face_shared) + vector_bytes(projected) + vector_bytes(bin_start) +
-         vector_bytes(bin_faces) + vector_bytes(bin_sorted);
+         vector_bytes(face_seam) + vector_bytes(face_shared) + vector_bytes(projected) + vector_bytes(pixels);
 }
 
 void build_faces(SweepMetaCell& m, SeamRegistry& seams, bool first_read, const ZeroOpacity* zero) {
@@ -315,54 +297,25 @@ void build_faces(SweepMetaCell& m, SeamRegistry& seams, bool first_read, const Z
 void project_for_view(SweepMetaCell& m, const View& view, const TileGrid& grid, std::uint64_t serial) {
   m.view_serial = serial;
   m.projected.resize(m.cell.points.size());
+  m.pixels.resize(m.cell.points.size());
   m.reaches_eye = false;
   for (std::size_t i = 0; i < m.projected.size(); ++i) {
     m.projected[i] = view.project(m.cell.points[i]);
-    if (!(m.projected[i][2] > 1e-12)) m.reaches_eye = true;
+    m.pixels[i] = point_pixels(m.projected[i], grid);
+    if (m.pixels[i].eye) m.reaches_eye = true;
   }
-  // Faces distributed into the tiles they reach, in face order; each bin is put in depth order
-  // only when a tile asks for it (sort_bin): most bins of a meta-cell go to other workers.
-  const std::size_t tiles = grid.count();
-  const auto columns = static_cast<std::size_t>(grid.columns());
-  thread_local std::vector<PointPixels> pixels;
-  pixels.resize(m.projected.size());
-  for (std::size_t i = 0; i < pixels.size(); ++i) pixels[i] = point_pixels(m.projected[i], grid);
-  thread_local std::vector<std::array<int, 4>> reach;
-  reach.resize(m.face_tet.size());
-  m.bin_start.assign(tiles + 1, 0);
-  for (std::size_t f = 0; f < reach.size(); ++f) {
-    auto& r = reach[f];
-    if (!tile_range(m, pixels, m.face_tet[f], grid, r)) {
-      r = {1, 0, 0, 0};  // empty
-      continue;
-    }
-    for (int j = r[1]; j <= r[3]; ++j)
-      for (int i = r[0]; i <= r[2]; ++i) ++m.bin_start[static_cast<std::size_t>(j) * columns + static_cast<std::size_t>(i) + 1];
-  }
-  for (std::size_t t = 0; t < tiles; ++t) m.bin_start[t + 1] += m.bin_start[t];
-  m.bin_faces.resize(m.bin_start[tiles]);
-  thread_local std::vector<std::uint32_t> fill;
-  fill.assign(m.bin_start.begin(), m.bin_start.end() - 1);
-  for (std::size_t f = 0; f < reach.size(); ++f) {
-    const auto& r = reach[f];
-    for (int j = r[1]; j <= r[3]; ++j)
-      for (int i = r[0]; i <= r[2]; ++i)
-        m.bin_faces[fill[static_cast<std::size_t>(j) * columns + static_cast<std::size_t>(i)]++] = static_cast<std::uint32_t>(f);
-  }
-  m.bin_sorted.assign(tiles, 0);
 }
 
-void sort_bin(SweepMetaCell& m, std::size_t tile) {
-  if (m.bin_sorted[tile]) return;
-  m.bin_sorted[tile] = 1;
-  // By nearest depth, then face index: the sweep's forced compositing relies on depth order.
+void faces_for_tile(const SweepMetaCell& m, const TileGrid& grid, std::size_t tile, std::vector<std::uint32_t>& out) {
+  const Tile t = grid.tile(tile);
   thread_local std::vector<std::pair<double, std::uint32_t>> order;
-  const auto begin = m.bin_faces.begin() + m.bin_start[tile], end = m.bin_faces.begin() + m.bin_start[tile + 1];
   order.clear();
-  for (auto it = begin; it != end; ++it) order.emplace_back(face_near(m, m.face_tet[*it]), *it);
+  for (std::size_t f = 0; f < m.face_tet.size(); ++f)
+    if (face_reaches(m, m.face_tet[f], t)) order.emplace_back(face_near(m, m.face_tet[f]), static_cast<std::uint32_t>(f));
+  // By nearest depth, then face index: the sweep's forced compositing relies on depth order.
   std::sort(order.begin(), order.end());
-  auto out = begin;
-  for (const auto& entry : order) *out++ = entry.second;
+  out.clear();
+  for (const auto& entry : order) out.push_back(entry.second);
 }
 
 ProjectedBox project_box(const format::Bounds& b, const View& view) {
@@ -482,7 +435,6 @@ const SweepMetaCell& SweepScene::get(std::int64_t id, std::size_t tile, TileStat
   const auto start = Clock::now();
   kept_bytes_ -= m.bytes();
   if (m.view_serial != serial_) project_for_view(m, *view_, grid_, serial_);
-  sort_bin(m, tile);
   kept_bytes_ += m.bytes();
   stats.seconds_project += seconds_since(start);
   evict_to_fit(tile);  // never the front: the meta-cell handed out

@@ -103,6 +103,15 @@ class SeamRegistry {
   std::uint64_t epoch_ = 0;
 };
 
+// Per point and view, its share of covered_pixels of any face through it: the lowest and highest
+// pixel index its x and y can reach, clamped to one pixel beyond the grid (clamping commutes with
+// the min and max over a face's points, so a face's pixel box clipped to the grid is exactly what
+// covered_pixels of its points' box gives). `eye`: the point reaches the eye plane.
+struct PointPixels {
+  std::int16_t x0, y0, x1, y1;
+  bool eye;
+};
+
 // One meta-cell as the face sweep needs it.
 struct SweepMetaCell {
   std::int64_t id = -1;
@@ -113,13 +122,12 @@ struct SweepMetaCell {
   // two tets here hold it.
   std::vector<std::uint32_t> face_tet, face_seam;
   std::vector<std::uint8_t> face_shared;
-  // Per view (view_serial): every point projected, whether some point reaches the eye plane, and
-  // the faces per grid tile (CSR), each tile's faces in order of nearest depth.
+  // Per view (view_serial): every point projected, its pixel bounds, and whether some point
+  // reaches the eye plane.
   std::uint64_t view_serial = 0;
   std::vector<Vec3> projected;
+  std::vector<PointPixels> pixels;
   bool reaches_eye = false;
-  std::vector<std::uint32_t> bin_start, bin_faces;
-  std::vector<std::uint8_t> bin_sorted;  // per tile: its bin is in depth order (sort_bin)
 
   std::size_t bytes() const;
 };
@@ -130,10 +138,12 @@ struct SweepMetaCell {
 // the crossings on either side of it bound segments inside that interval, which add nothing with
 // or without it.
 void build_faces(SweepMetaCell& m, SeamRegistry& seams, bool first_read, const ZeroOpacity* zero);
-// Projects the points and bins the faces for a view.
+// Projects the points for a view.
 void project_for_view(SweepMetaCell& m, const View& view, const TileGrid& grid, std::uint64_t serial);
-// Puts one tile's bin in order of nearest depth (then face index), once per view.
-void sort_bin(SweepMetaCell& m, std::size_t tile);
+// The faces whose pixels reach grid tile `tile`, in order of nearest depth (then face index).
+// Scanning the faces per tile costs a few nanoseconds a face; binning them for every tile when a
+// meta-cell is read cost more whenever it was evicted before serving most of its tiles.
+void faces_for_tile(const SweepMetaCell& m, const TileGrid& grid, std::size_t tile, std::vector<std::uint32_t>& out);
 
 // A meta-cell's box as seen by the view: conservative overlap with tiles and its nearest depth.
 struct ProjectedBox {

@@ -98,10 +98,9 @@ class FaceBuffer {
       for (std::size_t c = 0; c < m.cell.cells.size(); ++c)
         if (!m.flat[c]) added += eye_inside(m, c);
     const std::int32_t own_rank = scene.rank(m.id);
-    const std::uint32_t begin = m.bin_start[tile_index], end = m.bin_start[tile_index + 1];
     const auto& seams = scene.seams();
-    for (std::uint32_t k = begin; k < end; ++k) {
-      const std::uint32_t f = m.bin_faces[k];
+    faces_for_tile(m, scene.grid(), tile_index, faces_);
+    for (const std::uint32_t f : faces_) {
       const std::uint32_t seam = m.face_seam[f];
       if (seam != kNoSeam && !projects_seam(scene, seams[seam], m.id, own_rank)) continue;
       overflowing_.clear();
@@ -297,6 +296,7 @@ class FaceBuffer {
   std::vector<std::uint32_t> sorted_count_, cap_;
   std::vector<Crossing> merged_;
   std::vector<std::size_t> overflowing_;
+  std::vector<std::uint32_t> faces_;
   ZeroOpacity zero_;
 };
 
