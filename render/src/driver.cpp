@@ -17,6 +17,7 @@
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -507,8 +508,11 @@ int run_driver(int argc, char** argv) {
     phases["total"] = seconds_since(start);
     if (rank == 0 && !opt.stats_output.empty()) write_stats(job, records, workers, phases, ranks);
   } catch (const std::exception& e) {
-    std::cerr << "metacell-render (rank " << rank << "): " << e.what() << "\n";
-    if (ranks > 1) MPI_Abort(MPI_COMM_WORLD, kExitError);
+    std::cerr << "metacell-render (rank " << rank << "): " << e.what() << std::endl;
+    // Other ranks may wait for this one forever. Leaving without MPI_Finalize makes mpirun end the
+    // job (as for a killed rank); MPI_Abort's path through mpirun crashed or hung it now and then
+    // (Open MPI 4.1: PMIx_server_finalize, show_help unpacking).
+    if (ranks > 1) std::_Exit(kExitError);
     return kExitError;
   }
   return 0;
