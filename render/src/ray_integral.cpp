@@ -2,12 +2,15 @@
 //
 // Psi = int_0^1 exp(-(a t + (b - a) t^2 / 2)) dt with a = D tau_front, b = D tau_back. The
 // colour needs 1 - Psi and Psi - zeta, which cancel catastrophically if formed from Psi on thin
-// segments, so below kThick both are integrated directly (expm1 integrands, composite 16-point
-// Gauss-Legendre: no cancellation anywhere). Above it zeta <= exp(-kThick / 2) and the closed forms
-// in erfcx / Dawson are well conditioned.
+// segments, so below kThick both are computed directly: by their power series for thin segments
+// (max(a, b) <= kSeries), by Gauss-Legendre over expm1 integrands for moderate ones (no
+// cancellation anywhere). Above kThick zeta <= exp(-kThick / 2) and the closed forms in erfcx /
+// Dawson are well conditioned.
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <type_traits>
+#include <vector>
 
 #include "metacell/render.hpp"
 
@@ -26,9 +29,7 @@ constexpr double kWeights[8] = {0.1894506104550684962853967, 0.18260341504492358
                                 0.1246289712555338720524763, 0.0951585116824927848099251,
                                 0.0622535239386478928628438, 0.0271524594117540948517806};
 
-// Gauss-Legendre nodes/weights on [-1, 1] (positive half) for 4 and 8 points.
-constexpr double kNodes4[2] = {0.3399810435848562648026658, 0.8611363115940525752239465};
-constexpr double kWeights4[2] = {0.6521451548625461426269361, 0.3478548451374538573730639};
+// Gauss-Legendre nodes/weights on [-1, 1] (positive half) for 8 points.
 constexpr double kNodes8[4] = {0.1834346424956498049394761, 0.5255324099163289858177390,
                                0.7966664774136267395915539, 0.9602898564975362316835609};
 constexpr double kWeights8[4] = {0.36268378337836199, 0.31370664587788738, 0.22238103445337445,
@@ -47,15 +48,64 @@ void gauss(const double (&nodes)[N], const double (&weights)[N], double lo, doub
     }
 }
 
+// Thin segments (max(a, b) <= kSeries): with u(t) = a t + c t^2, c = (b - a) / 2, u(1) = f1,
+//   1 - Psi    = sum_k (-1)^(k+1) / k! * int u^k,
+//   Psi - zeta = sum_k (-1)^(k+1) / k! * int (f1^k - u^k),
+// and int u^k = sum_j C(k, j) a^(k-j) c^j / (k + j + 1), f1^k - int u^k the same with weights
+// (k + j) / (k + j + 1). Term k is below m^k / k!, so nine terms reach double precision at
+// m <= 0.05; no term cancels badly (|c| <= a / 2 or c >= 0), and no exponential is evaluated: the
+// 4-point rule this replaces cost eight expm1 calls, and nearly every segment of a fine mesh is thin.
+constexpr double kSeries = 0.05;
+constexpr int kSeriesTerms = 9;
+
+struct SeriesWeights {
+  double inside[kSeriesTerms + 1][kSeriesTerms + 1]{};  // for 1 - Psi
+  double edge[kSeriesTerms + 1][kSeriesTerms + 1]{};    // for Psi - zeta
+  constexpr SeriesWeights() {
+    double factorial = 1;
+    for (int k = 1; k <= kSeriesTerms; ++k) {
+      factorial *= k;
+      const double sign = k % 2 == 1 ? 1.0 : -1.0;
+      double binomial = 1;  // C(k, j)
+      for (int j = 0; j <= k; ++j) {
+        inside[k][j] = sign * binomial / ((k + j + 1) * factorial);
+        edge[k][j] = sign * binomial * (k + j) / ((k + j + 1) * factorial);
+        binomial = binomial * (k - j) / (j + 1);
+      }
+    }
+  }
+};
+constexpr SeriesWeights kWeightsSeries{};
+
+PsiTerms thin_series(double a, double b) {
+  const double c = 0.5 * (b - a), f1 = 0.5 * (a + b);
+  double pa[kSeriesTerms + 1], pc[kSeriesTerms + 1];
+  pa[0] = pc[0] = 1;
+  for (int i = 1; i <= kSeriesTerms; ++i) {  // all: the compiler unrolls this
+    pa[i] = pa[i - 1] * a;
+    pc[i] = pc[i - 1] * c;
+  }
+  // Terms beyond k add less than m^k / (k + 1)! relative to m / 3: fewer suffice for thinner segments.
+  const double m = std::max(a, b);
+  const int terms = m <= 1e-4 ? 4 : m <= 1e-3 ? 5 : m <= 1e-2 ? 7 : kSeriesTerms;
+  double one_minus_psi = 0, psi_minus_zeta = 0;
+  for (int k = terms; k >= 1; --k)  // smallest terms first
+    for (int j = 0; j <= k; ++j) {
+      const double monomial = pa[k - j] * pc[j];
+      one_minus_psi += kWeightsSeries.inside[k][j] * monomial;
+      psi_minus_zeta += kWeightsSeries.edge[k][j] * monomial;
+    }
+  return {one_minus_psi, psi_minus_zeta, std::exp(-f1)};
+}
+
 PsiTerms thin_or_moderate(double a, double b) {
   const double d = b - a, f1 = 0.5 * (a + b), m = std::max(a, b);
+  if (m <= kSeries) return thin_series(a, b);
   double one_minus_psi = 0, psi_minus_zeta = 0;
   // The integrands are entire with derivatives ~ m^k: the error of an n-point rule scales with
   // m^(2n), so thin segments need few points (4 points: < 1e-11 relative for m <= 0.05,
   // 8 points: < 1e-17 for m <= 2); thicker ones use 16 points per piece of exponent change <= 2.
-  if (m <= 0.05) {
-    gauss(kNodes4, kWeights4, 0, 1, a, d, f1, one_minus_psi, psi_minus_zeta);
-  } else if (m <= 2) {
+  if (m <= 2) {
     gauss(kNodes8, kWeights8, 0, 1, a, d, f1, one_minus_psi, psi_minus_zeta);
   } else {
     const int pieces = static_cast<int>(std::ceil(m / 2));
@@ -148,13 +198,47 @@ Segment integrate_linear(double length, double tau_front, double tau_back, const
   return out;
 }
 
+namespace {
+
+// Index of the first control point above `lo`; the segment has no control point strictly inside
+// when that point is not below `hi`.
+std::size_t first_above(const std::vector<double>& xs, double lo) {
+  return static_cast<std::size_t>(std::upper_bound(xs.begin(), xs.end(), lo) - xs.begin());
+}
+
+template <typename T>
+T value_in(const std::vector<double>& xs, const std::vector<T>& ys, std::size_t above, double s) {
+  if (above == 0) return ys.front();
+  if (above == xs.size()) return ys.back();
+  const double w = std::clamp((s - xs[above - 1]) / (xs[above] - xs[above - 1]), 0.0, 1.0);
+  if constexpr (std::is_same_v<T, double>) {
+    return ys[above - 1] + w * (ys[above] - ys[above - 1]);
+  } else {
+    T out{};
+    for (std::size_t c = 0; c < out.size(); ++c) out[c] = ys[above - 1][c] + w * (ys[above][c] - ys[above - 1][c]);
+    return out;
+  }
+}
+
+}  // namespace
+
 Segment integrate_segment(const TransferFunction& tf, double s_front, double s_back, double length) {
   Segment total;
   if (!(length > 0) || std::isnan(s_front) || std::isnan(s_back)) return total;
+  const double lo = std::min(s_front, s_back), hi = std::max(s_front, s_back);
+  // Most segments of a fine mesh lie between two control points of both tables: one piece, both
+  // ends interpolated in the interval found once.
+  const std::size_t color_above = first_above(tf.color_x, lo), opacity_above = first_above(tf.opacity_x, lo);
+  if ((color_above == tf.color_x.size() || tf.color_x[color_above] >= hi) &&
+      (opacity_above == tf.opacity_x.size() || tf.opacity_x[opacity_above] >= hi) && !tf.color_x.empty() &&
+      !tf.opacity_x.empty())
+    return integrate_linear(length, value_in(tf.opacity_x, tf.opacity, opacity_above, s_front),
+                            value_in(tf.opacity_x, tf.opacity, opacity_above, s_back),
+                            value_in(tf.color_x, tf.color, color_above, s_front),
+                            value_in(tf.color_x, tf.color, color_above, s_back));
   const auto piece = [&](double s0, double s1, double piece_length) {
     append(total, integrate_linear(piece_length, tf.opacity_at(s0), tf.opacity_at(s1), tf.color_at(s0), tf.color_at(s1)));
   };
-  const double lo = std::min(s_front, s_back), hi = std::max(s_front, s_back);
   thread_local std::vector<double> cuts;
   cuts.clear();
   for (const auto* xs : {&tf.color_x, &tf.opacity_x})
