@@ -31,6 +31,8 @@ void grid_lookup(TileGrid& g) {
 // Face entries bucketed by their smallest vertex; within a bucket sorted by (k1, k2, tet/face).
 struct FaceEntry {
   std::uint32_t k1, k2, tet_face;
+  std::int32_t tag;  // the tet's zero-opacity interval + 1 (0: none), times 2, plus 1 if flat: read
+                     // here, in the bucket, instead of at random in per-tet arrays
   bool operator<(const FaceEntry& o) const {
     if (k1 != o.k1) return k1 < o.k1;
     if (k2 != o.k2) return k2 < o.k2;
@@ -56,18 +58,21 @@ PointPixels point_pixels(const Vec3& q, const TileGrid& g) {
   return {cx(px[0]), cy(px[1]), cx(px[2]), cy(px[3]), false};
 }
 
-// Whether a face's pixels reach the tile.
-bool face_reaches(const SweepMetaCell& m, std::uint32_t face, const Tile& t) {
+// A face's pixel box (min and max over its points); `eye` if a point reaches the eye plane.
+[[gnu::always_inline]] inline PointPixels face_pixels(const SweepMetaCell& m, std::uint32_t face) {
   const auto& tet = m.cell.cells[face >> 2];
   const int f = static_cast<int>(face & 3);
   const PointPixels& a = m.pixels[static_cast<std::size_t>(tet[static_cast<std::size_t>((f + 1) % 4)])];
   const PointPixels& b = m.pixels[static_cast<std::size_t>(tet[static_cast<std::size_t>((f + 2) % 4)])];
   const PointPixels& c = m.pixels[static_cast<std::size_t>(tet[static_cast<std::size_t>((f + 3) % 4)])];
-  if (a.eye || b.eye || c.eye) return true;
-  const int x0 = std::min({a.x0, b.x0, c.x0}), x1 = std::max({a.x1, b.x1, c.x1});
-  const int y0 = std::min({a.y0, b.y0, c.y0}), y1 = std::max({a.y1, b.y1, c.y1});
-  // An empty box (no pixel centre between the points) reaches no tile.
-  return x0 <= x1 && y0 <= y1 && x0 < t.x1 && x1 >= t.x0 && y0 < t.y1 && y1 >= t.y0;
+  return {std::min({a.x0, b.x0, c.x0}), std::min({a.y0, b.y0, c.y0}), std::max({a.x1, b.x1, c.x1}),
+          std::max({a.y1, b.y1, c.y1}), a.eye || b.eye || c.eye};
+}
+
+// Whether a pixel box reaches the tile. An empty box (no pixel centre between the points) reaches none.
+bool box_reaches(const PointPixels& p, const Tile& t) {
+  if (p.eye) return true;
+  return p.x0 <= p.x1 && p.y0 <= p.y1 && p.x0 < t.x1 && p.x1 >= t.x0 && p.y0 < t.y1 && p.y1 >= t.y0;
 }
 
 double face_near(const SweepMetaCell& m, std::uint32_t face) {
@@ -179,7 +184,7 @@ std::size_t SweepMetaCell::bytes() const {
   for (const auto& f : cell.fields) field_bytes += vector_bytes(f);
   return sizeof(*this) + vector_bytes(cell.points) + vector_bytes(cell.global_ids) + vector_bytes(cell.cells) +
          vector_bytes(cell.boundary_faces) + field_bytes + vector_bytes(flat) + vector_bytes(face_tet) +
-         vector_bytes(face_seam) + vector_bytes(face_shared) + vector_bytes(projected) + vector_bytes(pixels);
+         vector_bytes(face_seam) + vector_bytes(face_shared) + vector_bytes(projected) + vector_bytes(pixels) + vector_bytes(block_pixels);
 }
 
 void build_faces(SweepMetaCell& m, SeamRegistry& seams, bool first_read, const ZeroOpacity* zero) {
@@ -238,10 +243,11 @@ void build_faces(SweepMetaCell& m, SeamRegistry& seams, bool first_read, const Z
       const auto face = [&](std::size_t dropped) {
         return static_cast<std::uint32_t>(c << 2) | ((opposite[c] >> (2 * dropped)) & 3u);
       };
-      entries[fill[s[1]]++] = {s[2], s[3], face(0)};
-      entries[fill[s[0]]++] = {s[2], s[3], face(1)};
-      entries[fill[s[0]]++] = {s[1], s[3], face(2)};
-      entries[fill[s[0]]++] = {s[1], s[2], face(3)};
+      const std::int32_t tag = (zone[c] + 1) * 2 + m.flat[c];
+      entries[fill[s[1]]++] = {s[2], s[3], face(0), tag};
+      entries[fill[s[0]]++] = {s[2], s[3], face(1), tag};
+      entries[fill[s[0]]++] = {s[1], s[3], face(2), tag};
+      entries[fill[s[0]]++] = {s[1], s[2], face(3), tag};
     }
   }
   m.face_tet.clear();
@@ -259,7 +265,7 @@ void build_faces(SweepMetaCell& m, SeamRegistry& seams, bool first_read, const Z
       std::uint32_t first_nonflat = kNoSeam;
       bool any_flat = false;
       while (next != end && next->k1 == group->k1 && next->k2 == group->k2) {
-        if (m.flat[next->tet_face >> 2]) any_flat = true;
+        if (next->tag & 1) any_flat = true;
         else if (first_nonflat == kNoSeam) first_nonflat = next->tet_face;
         ++next;
       }
@@ -276,8 +282,8 @@ void build_faces(SweepMetaCell& m, SeamRegistry& seams, bool first_read, const Z
         if (first_read) add_holder(seams[seam], holders, first_nonflat != kNoSeam, metacell);
         if (first_read) seams.touch();
       }
-      const bool hidden = holders == 2 && seam == kNoSeam && zone[group->tet_face >> 2] >= 0 &&
-                          zone[group->tet_face >> 2] == zone[(group + 1)->tet_face >> 2];
+      const bool hidden = holders == 2 && seam == kNoSeam && (group->tag >> 1) > 0 &&
+                          (group->tag >> 1) == ((group + 1)->tag >> 1);
       if (first_nonflat != kNoSeam && !hidden) {
         m.face_tet.push_back(first_nonflat);
         m.face_seam.push_back(seam);
@@ -304,14 +310,31 @@ void project_for_view(SweepMetaCell& m, const View& view, const TileGrid& grid, 
     m.pixels[i] = point_pixels(m.projected[i], grid);
     if (m.pixels[i].eye) m.reaches_eye = true;
   }
+  // The union box of each run of kFaceBlock faces: faces come in order of their smallest vertex,
+  // which follows the mesh's point order, so a run is compact and most runs miss a given tile.
+  m.block_pixels.clear();
+  for (std::size_t begin = 0; begin < m.face_tet.size(); begin += kFaceBlock) {
+    PointPixels box{std::numeric_limits<std::int16_t>::max(), std::numeric_limits<std::int16_t>::max(),
+                    std::numeric_limits<std::int16_t>::min(), std::numeric_limits<std::int16_t>::min(), false};
+    for (std::size_t f = begin; f < std::min(begin + kFaceBlock, m.face_tet.size()); ++f) {
+      const PointPixels p = face_pixels(m, m.face_tet[f]);
+      if (p.x0 > p.x1 || p.y0 > p.y1) continue;  // reaches no pixel
+      box = {std::min(box.x0, p.x0), std::min(box.y0, p.y0), std::max(box.x1, p.x1), std::max(box.y1, p.y1), box.eye || p.eye};
+    }
+    m.block_pixels.push_back(box);
+  }
 }
 
 void faces_for_tile(const SweepMetaCell& m, const TileGrid& grid, std::size_t tile, std::vector<std::uint32_t>& out) {
   const Tile t = grid.tile(tile);
   thread_local std::vector<std::pair<double, std::uint32_t>> order;
   order.clear();
-  for (std::size_t f = 0; f < m.face_tet.size(); ++f)
-    if (face_reaches(m, m.face_tet[f], t)) order.emplace_back(face_near(m, m.face_tet[f]), static_cast<std::uint32_t>(f));
+  for (std::size_t block = 0; block < m.block_pixels.size(); ++block) {
+    if (!box_reaches(m.block_pixels[block], t)) continue;
+    const std::size_t end = std::min((block + 1) * kFaceBlock, m.face_tet.size());
+    for (std::size_t f = block * kFaceBlock; f < end; ++f)
+      if (box_reaches(face_pixels(m, m.face_tet[f]), t)) order.emplace_back(face_near(m, m.face_tet[f]), static_cast<std::uint32_t>(f));
+  }
   // By nearest depth, then face index: the sweep's forced compositing relies on depth order.
   std::sort(order.begin(), order.end());
   out.clear();

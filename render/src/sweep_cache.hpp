@@ -112,6 +112,8 @@ struct PointPixels {
   bool eye;
 };
 
+constexpr std::size_t kFaceBlock = 64;
+
 // One meta-cell as the face sweep needs it.
 struct SweepMetaCell {
   std::int64_t id = -1;
@@ -127,6 +129,7 @@ struct SweepMetaCell {
   std::uint64_t view_serial = 0;
   std::vector<Vec3> projected;
   std::vector<PointPixels> pixels;
+  std::vector<PointPixels> block_pixels;  // per run of kFaceBlock faces: the union of their boxes
   bool reaches_eye = false;
 
   std::size_t bytes() const;
