@@ -83,6 +83,8 @@ class FaceBuffer {
         view.ray(x, y, origin_[i], direction_[i]);
         norm_[i] = std::sqrt(dot(direction_[i], direction_[i]));
       }
+    common_origin_ = n > 0 && std::all_of(origin_.begin(), origin_.begin() + static_cast<std::ptrdiff_t>(n),
+                                           [&](const Vec3& o) { return o == origin_[0]; });
   }
   bool all_done() const { return remaining_ == 0; }
 
@@ -221,6 +223,31 @@ class FaceBuffer {
     const double s_lo = std::min({sa, sb, sc}), s_hi = std::max({sa, sb, sc});
     std::int64_t added = 0;
     constexpr double kSlack = 1e-12;  // prefer a duplicate crossing on an edge to a missing one
+    if (common_origin_) {
+      // A perspective camera's rays share their origin O: with T = O - a, the ray O + t d hits the
+      // plane where u = d.(e2 x T) / det, v = d.(T x e1) / det, t = e2.(T x e1) / det and
+      // det = d.(e2 x e1), so every pixel costs three dot products (the same scalar triple
+      // products the general test forms per pixel, grouped once per face).
+      const Vec3 tv = sub(origin_[0], a), qv = cross(tv, e1), n = cross(e2, e1), m = cross(e2, tv);
+      const double t_numerator = dot(e2, qv);
+      for (int y = bb[1]; y <= bb[3]; ++y)
+        for (int x = bb[0]; x <= bb[2]; ++x) {
+          const std::size_t i = index(x, y);
+          if (done_[i]) continue;
+          const Vec3& d = direction_[i];
+          const double det = dot(d, n);
+          if (det == 0) continue;
+          const double u = dot(d, m) / det;
+          if (u < -kSlack || u > 1 + kSlack) continue;
+          const double v = dot(d, qv) / det;
+          if (v < -kSlack || u + v > 1 + kSlack) continue;
+          const double t = t_numerator / det;
+          if (!(t > 0)) continue;
+          add_crossing(i, t, std::clamp((1 - u - v) * sa + u * sb + v * sc, s_lo, s_hi), seam, dot(outward, d) > 0, shared);
+          ++added;
+        }
+      return added;
+    }
     for (int y = bb[1]; y <= bb[3]; ++y)
       for (int x = bb[0]; x <= bb[2]; ++x) {
         const std::size_t i = index(x, y);
@@ -239,11 +266,15 @@ class FaceBuffer {
         const double t = dot(e2, qv) / det;
         if (!(t > 0)) continue;
         const double s = std::clamp((1 - u - v) * sa + u * sb + v * sc, s_lo, s_hi);
-        lists_[i].push_back({t, s, seam, dot(outward, d) > 0, shared, false});
-        if (lists_[i].size() > cap_[i]) overflowing_.push_back(i);
+        add_crossing(i, t, s, seam, dot(outward, d) > 0, shared);
         ++added;
       }
     return added;
+  }
+
+  void add_crossing(std::size_t i, double t, double s, std::uint32_t seam, bool leaving, bool shared) {
+    lists_[i].push_back({t, s, seam, leaving, shared, false});
+    if (lists_[i].size() > cap_[i]) overflowing_.push_back(i);
   }
 
   // Rays whose origin lies inside this tet start with a crossing at depth 0.
@@ -286,6 +317,7 @@ class FaceBuffer {
   int width_ = 0;
   std::size_t pixels_ = 0, remaining_ = 0;
   std::vector<Vec3> origin_, direction_;
+  bool common_origin_ = false;  // every ray of the tile starts at the same point (perspective)
   std::vector<double> norm_;
   std::vector<std::vector<Crossing>> lists_;
   std::vector<PixelSum> sums_;
