@@ -77,30 +77,33 @@ struct SeriesWeights {
 };
 constexpr SeriesWeights kWeightsSeries{};
 
-PsiTerms thin_series(double a, double b) {
+// `with_zeta` false: zeta is left at 1 (integrate_linear forms alpha itself; one exp less).
+PsiTerms thin_series(double a, double b, bool with_zeta) {
   const double c = 0.5 * (b - a), f1 = 0.5 * (a + b);
-  double pa[kSeriesTerms + 1], pc[kSeriesTerms + 1];
-  pa[0] = pc[0] = 1;
-  for (int i = 1; i <= kSeriesTerms; ++i) {  // all: the compiler unrolls this
-    pa[i] = pa[i - 1] * a;
-    pc[i] = pc[i - 1] * c;
-  }
-  // Terms beyond k add less than m^k / (k + 1)! relative to m / 3: fewer suffice for thinner segments.
+  // Terms beyond k add less than 6 m^k / (k + 1)! relative: fewer suffice for thinner segments.
   const double m = std::max(a, b);
   const int terms = m <= 1e-4 ? 4 : m <= 1e-3 ? 5 : m <= 1e-2 ? 7 : kSeriesTerms;
+  // Horner in c over j of (Horner in a over k of the weights): sum_j c^j sum_k w[k][j] a^(k-j).
   double one_minus_psi = 0, psi_minus_zeta = 0;
-  for (int k = terms; k >= 1; --k)  // smallest terms first
-    for (int j = 0; j <= k; ++j) {
-      const double monomial = pa[k - j] * pc[j];
-      one_minus_psi += kWeightsSeries.inside[k][j] * monomial;
-      psi_minus_zeta += kWeightsSeries.edge[k][j] * monomial;
+  for (int j = terms; j >= 0; --j) {
+    double inside = 0, edge = 0;
+    for (int k = terms; k >= std::max(j, 1); --k) {
+      inside = inside * a + kWeightsSeries.inside[k][j];
+      edge = edge * a + kWeightsSeries.edge[k][j];
     }
-  return {one_minus_psi, psi_minus_zeta, std::exp(-f1)};
+    if (j == 0) {  // k starts at 1: one more factor a
+      inside *= a;
+      edge *= a;
+    }
+    one_minus_psi = one_minus_psi * c + inside;
+    psi_minus_zeta = psi_minus_zeta * c + edge;
+  }
+  return {one_minus_psi, psi_minus_zeta, with_zeta ? std::exp(-f1) : 1.0};
 }
 
-PsiTerms thin_or_moderate(double a, double b) {
+PsiTerms thin_or_moderate(double a, double b, bool with_zeta) {
   const double d = b - a, f1 = 0.5 * (a + b), m = std::max(a, b);
-  if (m <= kSeries) return thin_series(a, b);
+  if (m <= kSeries) return thin_series(a, b, with_zeta);
   double one_minus_psi = 0, psi_minus_zeta = 0;
   // The integrands are entire with derivatives ~ m^k: the error of an n-point rule scales with
   // m^(2n), so thin segments need few points (4 points: < 1e-11 relative for m <= 0.05,
@@ -176,22 +179,28 @@ double dawson(double x) {
   return sum / (2 * x);
 }
 
-PsiTerms psi_terms(double a, double b) {
+namespace {
+
+PsiTerms psi_terms(double a, double b, bool with_zeta) {
   a = std::isfinite(a) ? std::max(a, 0.0) : (a > 0 ? 1e300 : 0.0);
   b = std::isfinite(b) ? std::max(b, 0.0) : (b > 0 ? 1e300 : 0.0);
   const double m = std::max(a, b);
   if (m == 0) return {0, 0, 1};
-  if (m <= kThick) return thin_or_moderate(a, b);
+  if (m <= kThick) return thin_or_moderate(a, b, with_zeta);
   const double zeta = std::exp(-0.5 * (a + b));
   const double psi = std::clamp(thick_psi(a, b, zeta), zeta, 1.0);
   return {1 - psi, psi - zeta, zeta};
 }
 
+}  // namespace
+
+PsiTerms psi_terms(double a, double b) { return psi_terms(a, b, true); }
+
 Segment integrate_linear(double length, double tau_front, double tau_back, const Vec3& c_front, const Vec3& c_back) {
   Segment out;
   if (!(length > 0)) return out;
   const double a = length * tau_front, b = length * tau_back;
-  const PsiTerms terms = psi_terms(a, b);
+  const PsiTerms terms = psi_terms(a, b, false);
   for (int c = 0; c < 3; ++c) out.color[c] = c_front[c] * terms.one_minus_psi + c_back[c] * terms.psi_minus_zeta;
   const double optical_depth = 0.5 * (std::max(a, 0.0) + std::max(b, 0.0));
   out.alpha = std::isfinite(optical_depth) ? -std::expm1(-optical_depth) : 1.0;
@@ -207,7 +216,7 @@ std::size_t first_above(const std::vector<double>& xs, double lo) {
 }
 
 template <typename T>
-T value_in(const std::vector<double>& xs, const std::vector<T>& ys, std::size_t above, double s) {
+[[gnu::always_inline]] inline T value_in(const std::vector<double>& xs, const std::vector<T>& ys, std::size_t above, double s) {
   if (above == 0) return ys.front();
   if (above == xs.size()) return ys.back();
   const double w = std::clamp((s - xs[above - 1]) / (xs[above] - xs[above - 1]), 0.0, 1.0);
