@@ -44,7 +44,7 @@ struct Options {
   int preint_size = 256;
   std::string test_fault;  // tests only: "kill" or "throw" in worker rank 1 after its first tile
   double azimuth = 0, elevation = 0, zoom = 1, cutoff = 0.999, opacity_scale = 1;
-  int views = 1, cache_mb = 96;
+  int views = 1, cache_mb = 80;
   bool ortho = false, reference = false, force = false, alpha = false, tet_clip = false, read_invisible = false;
 };
 
@@ -374,7 +374,7 @@ void add_options(CLI::App& app, Options& o) {
                  "tiles WxH (default 16x16: a tile visits only the faces that reach it, so small tiles cost little "
                  "and keep their pixel lists in cache; 1x1 holds lists for the whole image)");
   app.add_option("--cache-mb", o.cache_mb,
-                 "per worker, keep read meta-cells (faces, per-view projection) up to this many MiB (default 96: a B2 worker stays under 256 MB)")
+                 "per worker, keep read meta-cells (faces, per-view projection) up to this many MiB (default 80: a B2 renderer stays under 256 MB over six views)")
       ->check(CLI::Range(1, 1 << 20));
   app.add_option("--views", o.views, "render K views, 60 degrees apart in azimuth");
   app.add_option("--background", o.background, "R,G,B in 0..1 (or 0..255)");

@@ -154,7 +154,7 @@ std::uint32_t SeamRegistry::index(const FaceKey& key) {
       throw RenderError("global point id " + std::to_string(key[i]) + " does not fit the renderer's 32-bit seam keys");
     k[i] = static_cast<std::uint32_t>(key[i]);
   }
-  if (4 * (states_.size() + 1) > 3 * slots_.size()) grow();
+  if (20 * (states_.size() + 1) > 17 * slots_.size()) grow();  // load <= 0.85: doubling costs old + new at once
   const std::size_t mask = slots_.size() - 1;
   for (std::size_t i = hash(k) & mask;; i = (i + 1) & mask) {
     Slot& slot = slots_[i];

@@ -77,7 +77,7 @@ struct SeamState {
   std::array<std::int32_t, 2> nonflat{-1, -1};  // meta-cells holding it with a tet of non-zero volume
 };
 
-// Open addressing over a flat array of 16-byte slots (linear probing, load at most 3/4): on B2 a
+// Open addressing over a flat array of 16-byte slots (linear probing, load at most 0.85): on B2 a
 // worker registers ~0.5 M faces, which a node-based map held in ~100 MB and this in ~12 MB.
 // Global point ids must fit in 32 bits here (4 G points).
 class SeamRegistry {

@@ -214,7 +214,7 @@ struct RenderOptions {
   bool skip_invisible = true;
   // A TileRenderer keeps read meta-cells (faces, and per view their projection binned into tiles)
   // up to about this many bytes, so tiles and views sharing a meta-cell read and project it once.
-  std::size_t cache_bytes = std::size_t{96} << 20;
+  std::size_t cache_bytes = std::size_t{80} << 20;
   // The segment kernel (exact: the closed forms and quadrature of src/ray_integral.cpp) and the
   // pre-integration table's samples per scalar axis.
   IntegrationKernel kernel = IntegrationKernel::exact;
