@@ -242,13 +242,13 @@ def bench(ctx):
     for name in ctx.memory_datasets:
         memory_only(ctx, name, ctx.results["render"].get("B2", {}))
     if ctx.quick:
-        ctx.note("render: 1 vs 2 workers is measured in the full mode only")
+        ctx.note("render: 2 vs 3 ranks is measured in the full mode only")
 def bench_scaling(ctx, name, first):
-    """1 worker (the probe run) vs 2 workers on B0, one view (the renderer has one schedule: dynamic tiles)."""
+    """2 ranks (the probe run) vs 3 on B0, one view; every rank renders (the host too)."""
     out = []
     for np_ in (2, 3):
         rs = [first] if np_ == 2 else [metacell_render(ctx, name, 1, "%s_scal_np3" % name, np_=3)]
-        out.append({"ranks": np_, "workers": np_ - 1, "wall": summary([r[0] for r in rs]),
+        out.append({"ranks": np_, "workers": np_, "wall": summary([r[0] for r in rs]),
                     "busy_per_worker": [w.get("busy_seconds") for w in rs[-1][2].get("workers", [])],
                     "tiles_per_worker": [w.get("tiles") for w in rs[-1][2].get("workers", [])]})
         ctx.log("render scaling %s np %d: %.2f s" % (name, np_, out[-1]["wall"]["median"]))

@@ -442,11 +442,12 @@ def render_section(d, r, p):
         if ren[name].get("scaling"):
             sc = ren[name]["scaling"]
             best = best_steady(ren[name])
-            d("Render, 1 vs 2 workers on %s (one view; the renderer has a single, dynamic tile schedule). VTK "
-              "peer: its best steady frame on %s above (%s s)." % (name, name, fmt(best)), "")
-            d.table(["workers", "cold s", "speed-up", "tiles per worker", "busy s per worker",
+            d("Render, 2 vs 3 ranks on %s (one view). Every rank renders tiles (the host on a second thread), so "
+              "ranks = renderers; on this two-core machine the third only shares the cores. VTK peer: its best "
+              "steady frame on %s above (%s s)." % (name, name, fmt(best)), "")
+            d.table(["ranks (renderers)", "cold s", "speed-up", "tiles per renderer", "busy s per renderer",
                      "VTK best steady frame / this cold"],
-                    [[q["workers"], fmt(q["wall"]), "%.2f" % ratio(sc[0]["wall"], q["wall"]),
+                    [[q.get("ranks", q["workers"]), fmt(q["wall"]), "%.2f" % ratio(sc[0]["wall"], q["wall"]),
                       " / ".join(str(t) for t in q["tiles_per_worker"]),
                       " / ".join("%.2f" % b for b in q["busy_per_worker"]),
                       "%.3g" % (best / q["wall"]["median"]) if best else "–"] for q in sc])
