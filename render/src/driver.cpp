@@ -180,6 +180,12 @@ MPI_Status probe_politely(int source, int tag) {
   return status;
 }
 
+// The schedule over the view's tile grid (make_tiles clamps the counts to the image size).
+TileSchedule make_schedule(const Job& job, int renderers, bool fixed) {
+  return TileSchedule(std::clamp(job.render.tiles_x, 1, std::max(job.width, 1)),
+                      std::clamp(job.render.tiles_y, 1, std::max(job.height, 1)), renderers, fixed);
+}
+
 // Renders tiles of the view into `image` while the schedule has any for `renderer`. A tile's
 // result lands in its own pixels only, so several renderers may fill one image.
 void render_scheduled(TileRenderer& renderer, int renderer_id, int view, TileSchedule& schedule, std::mutex& lock,
@@ -213,8 +219,7 @@ Image host_view(const Job& job, int view, int ranks, TileRenderer& own, std::vec
   own.set_view(v);
   const std::vector<Tile> tiles = make_tiles(job.width, job.height, job.render.tiles_x, job.render.tiles_y);
   Image image = blank(job.width, job.height);
-  TileSchedule schedule(std::clamp(job.render.tiles_x, 1, std::max(job.width, 1)),
-                        std::clamp(job.render.tiles_y, 1, std::max(job.height, 1)), ranks, job.static_schedule);
+  TileSchedule schedule = make_schedule(job, ranks, job.static_schedule);
   std::mutex lock;
   std::exception_ptr failure;
   std::thread host_renderer([&] {
@@ -291,8 +296,7 @@ Image serial_view(const Job& job, int view, format::ContainerReader& reader, Til
   if (job.opt.reference) return render_reference(reader, job.field, job.tf, v);
   renderer.set_view(v);
   Image image = blank(job.width, job.height);
-  TileSchedule schedule(std::clamp(job.render.tiles_x, 1, std::max(job.width, 1)),
-                        std::clamp(job.render.tiles_y, 1, std::max(job.height, 1)), 1, false);
+  TileSchedule schedule = make_schedule(job, 1, false);
   std::mutex lock;
   double busy = 0;
   render_scheduled(renderer, 0, view, schedule, lock, image, records, busy);
