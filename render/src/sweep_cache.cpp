@@ -1,4 +1,4 @@
-// sweep_cache.cpp — a worker's meta-cells between tiles: faces, per-view projection and tile bins.
+// sweep_cache.cpp — a renderer's meta-cells between tiles: faces, per-view projection, a tile's faces.
 #include "sweep_cache.hpp"
 
 #include <algorithm>

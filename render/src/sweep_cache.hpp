@@ -3,8 +3,9 @@
 // Projecting every face of every meta-cell overlapping a tile, once per tile, made the tile count
 // the cost (each face hashed and projected again for every tile its meta-cell touches). Instead a
 // worker keeps, within a byte budget: per meta-cell its distinct faces (deduplicated once, when it
-// is read), and per view its projected points and its faces binned into the tiles they cover, in
-// order of nearest depth. A tile then visits only the faces that reach it.
+// is read), and per view its projected points, their pixel bounds and one union box per run of
+// kFaceBlock faces. A tile scans the runs whose box reaches it and takes their faces that reach it,
+// in order of nearest depth.
 //
 // Faces that may lie on a meta-cell's seam (held by one tet of it, or by a zero-volume tet) go
 // into a registry keyed by global vertex ids, counting their holders over the

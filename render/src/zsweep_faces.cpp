@@ -18,7 +18,7 @@
 // its origin. Zero-volume tets are not projected (see tet_geometry.hpp) but do share their faces:
 // they glue their neighbours.
 //
-// A tile visits only the faces binned to it (src/sweep_cache.cpp). Which tile a face is projected
+// A tile visits only the faces whose pixels reach it (faces_for_tile, src/sweep_cache.cpp). Which tile a face is projected
 // for, and when a pixel composites, change no pixel: the image does not depend on the tiling.
 // Pixel lists stay sorted (new crossings are sorted and merged in), and segments whose scalar
 // stays where the attenuation is zero are skipped: they add exactly nothing.
