@@ -31,22 +31,9 @@ using Candidate = detail::SweepEvent;
 
 // Conservative overlap test of a meta-cell's box with the tile; also its nearest depth.
 bool box_overlaps_tile(const format::Bounds& b, const View& view, const Tile& tile, double& near_depth) {
-  double x0 = std::numeric_limits<double>::max(), y0 = x0, x1 = -x0, y1 = -x0;
-  near_depth = std::numeric_limits<double>::max();
-  bool behind_eye = false;
-  for (int corner = 0; corner < 8; ++corner) {
-    const Vec3 p{(corner & 1) ? b.max[0] : b.min[0], (corner & 2) ? b.max[1] : b.min[1], (corner & 4) ? b.max[2] : b.min[2]};
-    const Vec3 q = view.project(p);
-    near_depth = std::min(near_depth, q[2]);
-    if (!(q[2] > 1e-12)) behind_eye = true;
-    x0 = std::min(x0, q[0]);
-    x1 = std::max(x1, q[0]);
-    y0 = std::min(y0, q[1]);
-    y1 = std::max(y1, q[1]);
-  }
-  near_depth = std::max(near_depth, 0.0);
-  if (behind_eye) return true;  // the projection is unbounded: keep it
-  return x1 + 1 >= tile.x0 && x0 - 1 <= tile.x1 && y1 + 1 >= tile.y0 && y0 - 1 <= tile.y1;
+  const detail::ProjectedBox box = detail::project_box(b, view);
+  near_depth = box.near_depth;
+  return box.overlaps(tile);
 }
 
 std::vector<Candidate> visible_candidates(format::ContainerReader& reader, std::size_t field, const TransferFunction& tf,
