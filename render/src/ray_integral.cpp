@@ -77,28 +77,65 @@ struct SeriesWeights {
 };
 constexpr SeriesWeights kWeightsSeries{};
 
-// `with_zeta` false: zeta is left at 1 (integrate_linear forms alpha itself; one exp less).
-PsiTerms thin_series(double a, double b, bool with_zeta) {
+// sum_k sum_j w[k][j] a^(k-j) c^j over powers of a and c formed once: every product is
+// independent of the others, where nested Horner loops chain ~20 dependent multiply-adds. The term
+// count is a template argument so that the loops unroll: this is the kernel's hot path.
+template <int Terms>
+[[gnu::always_inline]] inline PsiTerms thin_series_terms(double a, double c) {
+  double pa[Terms + 1], pc[Terms + 1];
+  pa[0] = pc[0] = 1;
+#pragma GCC unroll 16
+  for (int k = 1; k <= Terms; ++k) {
+    pa[k] = pa[k - 1] * a;
+    pc[k] = pc[k - 1] * c;
+  }
+  double one_minus_psi = 0, psi_minus_zeta = 0;
+#pragma GCC unroll 16
+  for (int j = 0; j <= Terms; ++j) {
+    double inside = 0, edge = 0;
+#pragma GCC unroll 16
+    for (int k = j > 1 ? j : 1; k <= Terms; ++k) {
+      inside += kWeightsSeries.inside[k][j] * pa[k - j];
+      edge += kWeightsSeries.edge[k][j] * pa[k - j];
+    }
+    one_minus_psi += inside * pc[j];
+    psi_minus_zeta += edge * pc[j];
+  }
+  return {one_minus_psi, psi_minus_zeta, 1.0};
+}
+
+// 1 - exp(-x) = x (1 - x/2 (1 - x/3 (1 - ...))) to `Terms` terms: relative error below
+// x^Terms / (Terms + 1)!, the same bound as the Psi series (x <= max(a, b)).
+template <int Terms>
+[[gnu::always_inline]] inline double one_minus_exp_series(double x) {
+  double sum = 1;
+#pragma GCC unroll 16
+  for (int k = Terms; k >= 2; --k) sum = 1 - x / k * sum;
+  return x * sum;
+}
+
+// `with_zeta` false: zeta is left at 1 and 1 - zeta is returned in `opacity` (integrate_linear
+// needs exactly that, and the series gives it without an exponential).
+PsiTerms thin_series(double a, double b, bool with_zeta, double* opacity = nullptr) {
   const double c = 0.5 * (b - a), f1 = 0.5 * (a + b);
   // Terms beyond k add less than 6 m^k / (k + 1)! relative: fewer suffice for thinner segments.
   const double m = std::max(a, b);
-  const int terms = m <= 1e-4 ? 4 : m <= 1e-3 ? 5 : m <= 1e-2 ? 7 : kSeriesTerms;
-  // Horner in c over j of (Horner in a over k of the weights): sum_j c^j sum_k w[k][j] a^(k-j).
-  double one_minus_psi = 0, psi_minus_zeta = 0;
-  for (int j = terms; j >= 0; --j) {
-    double inside = 0, edge = 0;
-    for (int k = terms; k >= std::max(j, 1); --k) {
-      inside = inside * a + kWeightsSeries.inside[k][j];
-      edge = edge * a + kWeightsSeries.edge[k][j];
-    }
-    if (j == 0) {  // k starts at 1: one more factor a
-      inside *= a;
-      edge *= a;
-    }
-    one_minus_psi = one_minus_psi * c + inside;
-    psi_minus_zeta = psi_minus_zeta * c + edge;
+  PsiTerms out;
+  if (m <= 1e-4) {
+    out = thin_series_terms<4>(a, c);
+    if (opacity) *opacity = one_minus_exp_series<4>(f1);
+  } else if (m <= 1e-3) {
+    out = thin_series_terms<5>(a, c);
+    if (opacity) *opacity = one_minus_exp_series<5>(f1);
+  } else if (m <= 1e-2) {
+    out = thin_series_terms<7>(a, c);
+    if (opacity) *opacity = one_minus_exp_series<7>(f1);
+  } else {
+    out = thin_series_terms<kSeriesTerms>(a, c);
+    if (opacity) *opacity = one_minus_exp_series<kSeriesTerms>(f1);
   }
-  return {one_minus_psi, psi_minus_zeta, with_zeta ? std::exp(-f1) : 1.0};
+  if (with_zeta) out.zeta = std::exp(-f1);
+  return out;
 }
 
 PsiTerms thin_or_moderate(double a, double b, bool with_zeta) {
@@ -200,6 +237,13 @@ Segment integrate_linear(double length, double tau_front, double tau_back, const
   Segment out;
   if (!(length > 0)) return out;
   const double a = length * tau_front, b = length * tau_back;
+  if (a >= 0 && b >= 0 && std::max(a, b) <= kSeries) {  // nearly every segment of a fine mesh
+    double opacity = 0;
+    const PsiTerms terms = thin_series(a, b, false, &opacity);
+    for (int c = 0; c < 3; ++c) out.color[c] = c_front[c] * terms.one_minus_psi + c_back[c] * terms.psi_minus_zeta;
+    out.alpha = opacity;
+    return out;
+  }
   const PsiTerms terms = psi_terms(a, b, false);
   for (int c = 0; c < 3; ++c) out.color[c] = c_front[c] * terms.one_minus_psi + c_back[c] * terms.psi_minus_zeta;
   const double optical_depth = 0.5 * (std::max(a, 0.0) + std::max(b, 0.0));
@@ -212,20 +256,35 @@ namespace {
 // Index of the first control point above `lo`; the segment has no control point strictly inside
 // when that point is not below `hi`.
 std::size_t first_above(const std::vector<double>& xs, double lo) {
+  // Presets have a handful of points: a branch-free count beats a binary search's mispredictions.
+  if (xs.size() <= 16) {
+    std::size_t above = 0;
+    for (const double x : xs) above += x <= lo ? 1 : 0;
+    return above;
+  }
   return static_cast<std::size_t>(std::upper_bound(xs.begin(), xs.end(), lo) - xs.begin());
 }
 
+// The table's values at both ends of a segment lying within one of its intervals (one division).
 template <typename T>
-[[gnu::always_inline]] inline T value_in(const std::vector<double>& xs, const std::vector<T>& ys, std::size_t above, double s) {
-  if (above == 0) return ys.front();
-  if (above == xs.size()) return ys.back();
-  const double w = std::clamp((s - xs[above - 1]) / (xs[above] - xs[above - 1]), 0.0, 1.0);
+[[gnu::always_inline]] inline void values_in(const std::vector<double>& xs, const std::vector<T>& ys, std::size_t above,
+                                             double s0, double s1, T& v0, T& v1) {
+  if (above == 0 || above == xs.size()) {
+    v0 = v1 = above == 0 ? ys.front() : ys.back();
+    return;
+  }
+  const double x0 = xs[above - 1], inverse_width = 1 / (xs[above] - x0);
+  const double w0 = std::clamp((s0 - x0) * inverse_width, 0.0, 1.0), w1 = std::clamp((s1 - x0) * inverse_width, 0.0, 1.0);
+  const T& y0 = ys[above - 1];
+  const T& y1 = ys[above];
   if constexpr (std::is_same_v<T, double>) {
-    return ys[above - 1] + w * (ys[above] - ys[above - 1]);
+    v0 = y0 + w0 * (y1 - y0);
+    v1 = y0 + w1 * (y1 - y0);
   } else {
-    T out{};
-    for (std::size_t c = 0; c < out.size(); ++c) out[c] = ys[above - 1][c] + w * (ys[above][c] - ys[above - 1][c]);
-    return out;
+    for (std::size_t c = 0; c < v0.size(); ++c) {
+      v0[c] = y0[c] + w0 * (y1[c] - y0[c]);
+      v1[c] = y0[c] + w1 * (y1[c] - y0[c]);
+    }
   }
 }
 
@@ -240,11 +299,13 @@ Segment integrate_segment(const TransferFunction& tf, double s_front, double s_b
   const std::size_t color_above = first_above(tf.color_x, lo), opacity_above = first_above(tf.opacity_x, lo);
   if ((color_above == tf.color_x.size() || tf.color_x[color_above] >= hi) &&
       (opacity_above == tf.opacity_x.size() || tf.opacity_x[opacity_above] >= hi) && !tf.color_x.empty() &&
-      !tf.opacity_x.empty())
-    return integrate_linear(length, value_in(tf.opacity_x, tf.opacity, opacity_above, s_front),
-                            value_in(tf.opacity_x, tf.opacity, opacity_above, s_back),
-                            value_in(tf.color_x, tf.color, color_above, s_front),
-                            value_in(tf.color_x, tf.color, color_above, s_back));
+      !tf.opacity_x.empty()) {
+    double tau_front, tau_back;
+    Vec3 c_front, c_back;
+    values_in(tf.opacity_x, tf.opacity, opacity_above, s_front, s_back, tau_front, tau_back);
+    values_in(tf.color_x, tf.color, color_above, s_front, s_back, c_front, c_back);
+    return integrate_linear(length, tau_front, tau_back, c_front, c_back);
+  }
   const auto piece = [&](double s0, double s1, double piece_length) {
     append(total, integrate_linear(piece_length, tf.opacity_at(s0), tf.opacity_at(s1), tf.color_at(s0), tf.color_at(s1)));
   };
