@@ -175,6 +175,8 @@ class SweepScene {
   std::vector<SweepEvent> candidates(const Tile& tile, TileStats& stats) const;
   // The meta-cell ready for this view and tile, read from the file only if not kept.
   const SweepMetaCell& get(std::int64_t id, std::size_t tile, TileStats& stats);
+  // A meta-cell's bounding box in world space.
+  const format::Bounds& bounds(std::int64_t id) const { return reader_.table()[static_cast<std::size_t>(id)].bounds; }
   // Front-to-back position of a meta-cell in the current view (visible ones only).
   std::int32_t rank(std::int64_t id) const { return rank_[static_cast<std::size_t>(id)]; }
   const SeamRegistry& seams() const { return seams_; }

@@ -93,7 +93,7 @@ class FaceBuffer {
   // (kListCap, or twice the backlog left by the last forced pass), the pixels composite what lies in front of the sweep (the current face's nearest depth, or the
   // next meta-cell's if that is nearer): VTK's forced compositing, which bounds the lists without
   // changing the result.
-  std::int64_t add_metacell(const SweepScene& scene, const SweepMetaCell& m, std::size_t tile_index, double next_event,
+  std::int64_t add_metacell(const SweepScene& scene, const SweepMetaCell& m, std::size_t tile_index, std::size_t next_event,
                             std::int64_t& passes) {
     std::int64_t added = 0;
     if (m.reaches_eye)
@@ -109,17 +109,34 @@ class FaceBuffer {
       double near = 0;
       added += project_face(m, f, near);
       for (const std::size_t i : overflowing_) {
-        if (composite_pixel(i, scene, std::min(near, next_event))) ++passes;
+        if (composite_pixel(i, scene, std::min(near, front(next_event, i)))) ++passes;
         cap_[i] = static_cast<std::uint32_t>(std::max(kListCap, 2 * lists_[i].size()));
       }
     }
     return added;
   }
 
-  // Composites, per pixel, the segments whose both ends lie in front of `front`.
-  bool composite_front(const SweepScene& scene, double front) {
+  // Per pixel and event k, where the ray enters the first box of events k, k+1, ... (infinity past
+  // the last): no crossing the unread meta-cells add to the pixel lies in front of it. The global
+  // sweep depth (the next event's nearest box corner) is far more cautious: B2's meta-cells span
+  // most of the depth range, so lists held hundreds of crossings waiting for it.
+  void set_fronts(const SweepScene& scene, const std::vector<SweepEvent>& events) {
+    events_ = events.size();
+    fronts_.assign((events_ + 1) * pixels_, std::numeric_limits<float>::infinity());
+    for (std::size_t k = events_; k-- > 0;) {
+      const format::Bounds& b = scene.bounds(events[k].id);
+      float* row = &fronts_[k * pixels_];
+      const float* next = row + pixels_;
+      for (std::size_t i = 0; i < pixels_; ++i) row[i] = std::min(next[i], ray_entry(b, i));
+    }
+  }
+  double front(std::size_t event, std::size_t i) const { return fronts_[event * pixels_ + i]; }
+
+  // Composites, per pixel, the segments whose both ends lie in front of the pixel's front for
+  // event `event` (all of them once past the last event).
+  bool composite_front(const SweepScene& scene, std::size_t event) {
     bool any = false;
-    for (std::size_t i = 0; i < pixels_; ++i) any = composite_pixel(i, scene, front) || any;
+    for (std::size_t i = 0; i < pixels_; ++i) any = composite_pixel(i, scene, front(event, i)) || any;
     return any;
   }
 
@@ -174,6 +191,32 @@ class FaceBuffer {
   void store(Image& image) const { detail::store_tile(tile_, sums_, image); }
 
  private:
+  // Entry depth of pixel i's ray into box b grown by a margin (so that a crossing on the box's
+  // surface, which the crossing test's slack may still report, lies behind it), rounded down to a
+  // float; infinity when the ray misses.
+  float ray_entry(const format::Bounds& b, std::size_t i) const {
+    const Vec3& o = origin_[i];
+    const Vec3& d = direction_[i];
+    double enter = 0, leave = std::numeric_limits<double>::infinity();
+    for (std::size_t a = 0; a < 3; ++a) {
+      const double margin = 1e-9 * (std::abs(b.min[a]) + std::abs(b.max[a]) + (b.max[a] - b.min[a])) + 1e-300;
+      const double lo = b.min[a] - margin, hi = b.max[a] + margin;
+      if (d[a] == 0) {
+        if (o[a] < lo || o[a] > hi) return std::numeric_limits<float>::infinity();
+        continue;
+      }
+      double t0 = (lo - o[a]) / d[a], t1 = (hi - o[a]) / d[a];
+      if (t0 > t1) std::swap(t0, t1);
+      enter = std::max(enter, t0);
+      leave = std::min(leave, t1);
+    }
+    if (!(enter <= leave)) return std::numeric_limits<float>::infinity();
+    enter = std::max(0.0, enter * (1 - 1e-9));
+    float rounded = static_cast<float>(enter);
+    if (static_cast<double>(rounded) > enter) rounded = std::nextafter(rounded, 0.0f);
+    return rounded;
+  }
+
   std::size_t index(int x, int y) const {
     return static_cast<std::size_t>(y - tile_.y0) * static_cast<std::size_t>(width_) + static_cast<std::size_t>(x - tile_.x0);
   }
@@ -329,6 +372,8 @@ class FaceBuffer {
   std::vector<Crossing> merged_;
   std::vector<std::size_t> overflowing_;
   std::vector<std::uint32_t> faces_;
+  std::size_t events_ = 0;
+  std::vector<float> fronts_;  // (events_ + 1) rows of pixels_, see set_fronts
   ZeroOpacity zero_;
 };
 
@@ -340,23 +385,22 @@ void sweep_faces(SweepScene& scene, std::size_t tile_index, Image& image, TileSt
   const std::vector<SweepEvent> events = scene.candidates(tile, stats);
   thread_local FaceBuffer buffer;
   buffer.reset(scene.view(), tile, scene.tf());
+  buffer.set_fronts(scene, events);
   for (std::size_t k = 0; k < events.size(); ++k) {
-    const SweepEvent& e = events[k];
-    const double next_event = k + 1 < events.size() ? events[k + 1].near_depth : std::numeric_limits<double>::infinity();
     auto start = Clock::now();
-    if (buffer.composite_front(scene, e.near_depth)) ++stats.compositing_passes;
+    if (buffer.composite_front(scene, k)) ++stats.compositing_passes;
     stats.seconds_composite += seconds_since(start);
     if (buffer.all_done()) {
       stats.terminated_early = true;
       break;
     }
-    const SweepMetaCell& metacell = scene.get(e.id, tile_index, stats);
+    const SweepMetaCell& metacell = scene.get(events[k].id, tile_index, stats);
     start = Clock::now();
-    stats.fragments += buffer.add_metacell(scene, metacell, tile_index, next_event, stats.compositing_passes);
+    stats.fragments += buffer.add_metacell(scene, metacell, tile_index, k + 1, stats.compositing_passes);
     stats.seconds_project += seconds_since(start);
   }
   const auto start = Clock::now();
-  if (buffer.composite_front(scene, std::numeric_limits<double>::infinity())) ++stats.compositing_passes;
+  if (buffer.composite_front(scene, events.size())) ++stats.compositing_passes;
   stats.seconds_composite += seconds_since(start);
   buffer.store(image);
 }
