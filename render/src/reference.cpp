@@ -176,7 +176,7 @@ class Band {
       std::vector<Piece> pieces(found.size());
       std::vector<std::size_t> next(start.begin(), start.end() - 1);
       for (const auto& f : found) pieces[next[f.first]++] = f.second;
-      found = {};
+      std::vector<std::pair<std::size_t, Piece>>().swap(found);  // frees it (`= {}` would only clear)
       for (std::size_t i = 0; i < count; ++i) {
         const auto begin = pieces.begin() + static_cast<std::ptrdiff_t>(start[i]);
         const auto end = pieces.begin() + static_cast<std::ptrdiff_t>(start[i + 1]);

@@ -59,28 +59,22 @@ PointPixels point_pixels(const Vec3& q, const TileGrid& g) {
 }
 
 // A face's pixel box (min and max over its points); `eye` if a point reaches the eye plane.
-[[gnu::always_inline]] inline PointPixels face_pixels(const SweepMetaCell& m, std::uint32_t face) {
-  const auto& tet = m.cell.cells[face >> 2];
-  const int f = static_cast<int>(face & 3);
-  const PointPixels& a = m.pixels[static_cast<std::size_t>(tet[static_cast<std::size_t>((f + 1) % 4)])];
-  const PointPixels& b = m.pixels[static_cast<std::size_t>(tet[static_cast<std::size_t>((f + 2) % 4)])];
-  const PointPixels& c = m.pixels[static_cast<std::size_t>(tet[static_cast<std::size_t>((f + 3) % 4)])];
+[[gnu::always_inline]] inline PointPixels face_pixels(const SweepMetaCell& m, std::size_t face) {
+  const std::array<std::uint32_t, 3> v = m.face_vertices[face];
+  const PointPixels& a = m.pixels[v[0]];
+  const PointPixels& b = m.pixels[v[1]];
+  const PointPixels& c = m.pixels[v[2]];
   return {std::min({a.x0, b.x0, c.x0}), std::min({a.y0, b.y0, c.y0}), std::max({a.x1, b.x1, c.x1}),
           std::max({a.y1, b.y1, c.y1}), a.eye || b.eye || c.eye};
 }
-
-// Whether a pixel box reaches the tile. An empty box (no pixel centre between the points) reaches none.
 bool box_reaches(const PointPixels& p, const Tile& t) {
   if (p.eye) return true;
   return p.x0 <= p.x1 && p.y0 <= p.y1 && p.x0 < t.x1 && p.x1 >= t.x0 && p.y0 < t.y1 && p.y1 >= t.y0;
 }
 
-double face_near(const SweepMetaCell& m, std::uint32_t face) {
-  const auto& tet = m.cell.cells[face >> 2];
-  const int f = static_cast<int>(face & 3);
-  return std::min({m.projected[static_cast<std::size_t>(tet[static_cast<std::size_t>((f + 1) % 4)])][2],
-                   m.projected[static_cast<std::size_t>(tet[static_cast<std::size_t>((f + 2) % 4)])][2],
-                   m.projected[static_cast<std::size_t>(tet[static_cast<std::size_t>((f + 3) % 4)])][2]});
+double face_near(const SweepMetaCell& m, std::size_t face) {
+  const std::array<std::uint32_t, 3> v = m.face_vertices[face];
+  return std::min({m.depth[v[0]], m.depth[v[1]], m.depth[v[2]]});
 }
 
 // Screen distance (pixels) between a meta-cell's projected box and a tile; 0 if they overlap.
@@ -183,30 +177,29 @@ std::size_t SweepMetaCell::bytes() const {
   std::size_t field_bytes = 0;
   for (const auto& f : cell.fields) field_bytes += vector_bytes(f);
   return sizeof(*this) + vector_bytes(cell.points) + vector_bytes(cell.global_ids) + vector_bytes(cell.cells) +
-         vector_bytes(cell.boundary_faces) + field_bytes + vector_bytes(flat) + vector_bytes(face_tet) +
-         vector_bytes(face_seam) + vector_bytes(face_shared) + vector_bytes(projected) + vector_bytes(pixels) + vector_bytes(block_pixels);
+         vector_bytes(cell.boundary_faces) + field_bytes + vector_bytes(flat) + face_vertices.bytes() +
+         vector_bytes(face_flags) + vector_bytes(block_seam_mask) + vector_bytes(block_seam_start) + vector_bytes(seam_ids) +
+         vector_bytes(depth) + vector_bytes(pixels) + vector_bytes(block_pixels);
 }
 
 void build_faces(SweepMetaCell& m, SeamRegistry& seams, bool first_read, const ZeroOpacity* zero) {
   const auto& tets = m.cell.cells;
   const std::size_t n = tets.size(), points = m.cell.points.size();
   if (n >= (std::size_t{1} << 30)) throw RenderError("meta-cell " + std::to_string(m.id) + ": too many cells to render");
-  m.flat.assign(n, 0);
+  flag_flat_tets(m);
   thread_local std::vector<std::int32_t> zone;  // per tet: the zero interval holding its scalars, or -1
   zone.assign(n, -1);
   const std::vector<double>& scalar = m.cell.fields[0];
-  for (std::size_t c = 0; c < n; ++c) {
-    std::array<Vec3, 4> p;
-    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-    for (int k = 0; k < 4; ++k) {
-      const auto v = static_cast<std::size_t>(tets[c][static_cast<std::size_t>(k)]);
-      p[static_cast<std::size_t>(k)] = m.cell.points[v];
-      lo = std::min(lo, scalar[v]);
-      hi = std::max(hi, scalar[v]);
+  if (zero)
+    for (std::size_t c = 0; c < n; ++c) {
+      double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+      for (int k = 0; k < 4; ++k) {
+        const auto v = static_cast<std::size_t>(tets[c][static_cast<std::size_t>(k)]);
+        lo = std::min(lo, scalar[v]);
+        hi = std::max(hi, scalar[v]);
+      }
+      zone[c] = zero->interval_of(lo, hi);
     }
-    m.flat[c] = zero_volume(p) ? 1 : 0;
-    if (zero) zone[c] = zero->interval_of(lo, hi);
-  }
   // Counting sort by the smallest vertex, then a small sort per bucket. Each tet's vertices are
   // sorted once: the face opposite its smallest vertex starts at the second smallest, the other
   // three at the smallest. Buffers are kept per thread (fresh megabytes page-fault every read).
@@ -250,12 +243,37 @@ void build_faces(SweepMetaCell& m, SeamRegistry& seams, bool first_read, const Z
       entries[fill[s[0]]++] = {s[1], s[2], face(3), tag};
     }
   }
-  m.face_tet.clear();
-  m.face_seam.clear();
-  m.face_shared.clear();
-  m.face_tet.reserve(2 * n + 16);
-  m.face_seam.reserve(2 * n + 16);
-  m.face_shared.reserve(2 * n + 16);
+  m.face_vertices.reset(points, 2 * n + 16);
+  m.face_flags.clear();
+  m.face_flags.reserve(2 * n + 16);
+  m.block_seam_mask.clear();
+  m.block_seam_start.clear();
+  m.seam_ids.clear();
+  // The projecting tet's vertices in the order (f + 1, f + 2, f + 3), and whether the outward
+  // normal is the reverse of (b - a) x (c - a): decided here once, as the sweep decided it per face.
+  const auto add_face = [&](std::uint32_t tet_face, std::uint32_t seam, bool shared) {
+    const auto& tet = tets[tet_face >> 2];
+    const int f = static_cast<int>(tet_face & 3);
+    const auto vertex = [&](int k) { return static_cast<std::uint32_t>(tet[static_cast<std::size_t>(k)]); };
+    const std::uint32_t ia = vertex((f + 1) % 4), ib = vertex((f + 2) % 4), ic = vertex((f + 3) % 4);
+    const Vec3 &a = m.cell.points[ia], &b = m.cell.points[ib], &c = m.cell.points[ic];
+    const Vec3 e1{b[0] - a[0], b[1] - a[1], b[2] - a[2]}, e2{c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+    const Vec3 outward{e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
+    const Vec3& d = m.cell.points[vertex(f)];
+    const bool flip = outward[0] * (d[0] - a[0]) + outward[1] * (d[1] - a[1]) + outward[2] * (d[2] - a[2]) > 0;
+    const std::size_t index = m.face_flags.size();
+    if (index % kFaceBlock == 0) {
+      m.block_seam_mask.push_back(0);
+      m.block_seam_start.push_back(static_cast<std::uint32_t>(m.seam_ids.size()));
+    }
+    if (seam != kNoSeam) {
+      m.block_seam_mask.back() |= std::uint64_t{1} << (index % kFaceBlock);
+      m.seam_ids.push_back(seam);
+    }
+    m.face_vertices.push(ia, ib, ic);
+    m.face_flags.push_back(static_cast<std::uint8_t>((flip ? SweepMetaCell::kFlip : 0) |
+                                                     (seam == kNoSeam && shared ? SweepMetaCell::kShared : 0)));
+  };
   const auto metacell = static_cast<std::int32_t>(m.id);
   for (std::size_t k0 = 0; k0 < points; ++k0) {
     const auto begin = entries.begin() + start[k0], end = entries.begin() + start[k0 + 1];
@@ -285,39 +303,51 @@ void build_faces(SweepMetaCell& m, SeamRegistry& seams, bool first_read, const Z
       const bool hidden = holders == 2 && seam == kNoSeam && (group->tag >> 1) > 0 &&
                           (group->tag >> 1) == ((group + 1)->tag >> 1);
       if (first_nonflat != kNoSeam && !hidden) {
-        m.face_tet.push_back(first_nonflat);
-        m.face_seam.push_back(seam);
-        m.face_shared.push_back(holders >= 2 ? 1 : 0);
+        add_face(first_nonflat, seam, holders >= 2);
       }
       group = next;
     }
   }
-  m.face_tet.shrink_to_fit();
-  m.face_seam.shrink_to_fit();
-  m.face_shared.shrink_to_fit();
-  // Global ids and boundary flags served only to build the faces: the cache holds more without them.
-  m.cell.global_ids = {};
-  m.cell.boundary_faces = {};
+  m.face_vertices.shrink_to_fit();
+  m.face_flags.shrink_to_fit();
+  m.seam_ids.shrink_to_fit();
+  // Global ids, boundary flags and the tets served only to build the faces: the cache holds more
+  // without them (the tets come back for a view whose eye reaches the meta-cell).
+  release(m.cell.global_ids);
+  release(m.cell.boundary_faces);
+  release(m.cell.cells);
+  release(m.flat);
+}
+
+void flag_flat_tets(SweepMetaCell& m) {
+  const auto& tets = m.cell.cells;
+  m.flat.assign(tets.size(), 0);
+  for (std::size_t c = 0; c < tets.size(); ++c) {
+    std::array<Vec3, 4> p;
+    for (std::size_t k = 0; k < 4; ++k) p[k] = m.cell.points[static_cast<std::size_t>(tets[c][k])];
+    m.flat[c] = zero_volume(p) ? 1 : 0;
+  }
 }
 
 void project_for_view(SweepMetaCell& m, const View& view, const TileGrid& grid, std::uint64_t serial) {
   m.view_serial = serial;
-  m.projected.resize(m.cell.points.size());
+  m.depth.resize(m.cell.points.size());
   m.pixels.resize(m.cell.points.size());
   m.reaches_eye = false;
-  for (std::size_t i = 0; i < m.projected.size(); ++i) {
-    m.projected[i] = view.project(m.cell.points[i]);
-    m.pixels[i] = point_pixels(m.projected[i], grid);
+  for (std::size_t i = 0; i < m.depth.size(); ++i) {
+    const Vec3 q = view.project(m.cell.points[i]);
+    m.depth[i] = q[2];
+    m.pixels[i] = point_pixels(q, grid);
     if (m.pixels[i].eye) m.reaches_eye = true;
   }
   // The union box of each run of kFaceBlock faces: faces come in order of their smallest vertex,
   // which follows the mesh's point order, so a run is compact and most runs miss a given tile.
   m.block_pixels.clear();
-  for (std::size_t begin = 0; begin < m.face_tet.size(); begin += kFaceBlock) {
+  for (std::size_t begin = 0; begin < m.face_count(); begin += kFaceBlock) {
     PointPixels box{std::numeric_limits<std::int16_t>::max(), std::numeric_limits<std::int16_t>::max(),
                     std::numeric_limits<std::int16_t>::min(), std::numeric_limits<std::int16_t>::min(), false};
-    for (std::size_t f = begin; f < std::min(begin + kFaceBlock, m.face_tet.size()); ++f) {
-      const PointPixels p = face_pixels(m, m.face_tet[f]);
+    for (std::size_t f = begin; f < std::min(begin + kFaceBlock, m.face_count()); ++f) {
+      const PointPixels p = face_pixels(m, f);
       if (p.x0 > p.x1 || p.y0 > p.y1) continue;  // reaches no pixel
       box = {std::min(box.x0, p.x0), std::min(box.y0, p.y0), std::max(box.x1, p.x1), std::max(box.y1, p.y1), box.eye || p.eye};
     }
@@ -331,9 +361,9 @@ void faces_for_tile(const SweepMetaCell& m, const TileGrid& grid, std::size_t ti
   order.clear();
   for (std::size_t block = 0; block < m.block_pixels.size(); ++block) {
     if (!box_reaches(m.block_pixels[block], t)) continue;
-    const std::size_t end = std::min((block + 1) * kFaceBlock, m.face_tet.size());
+    const std::size_t end = std::min((block + 1) * kFaceBlock, m.face_count());
     for (std::size_t f = block * kFaceBlock; f < end; ++f)
-      if (box_reaches(face_pixels(m, m.face_tet[f]), t)) order.emplace_back(face_near(m, m.face_tet[f]), static_cast<std::uint32_t>(f));
+      if (box_reaches(face_pixels(m, f), t)) order.emplace_back(face_near(m, f), static_cast<std::uint32_t>(f));
   }
   // By nearest depth, then face index: the sweep's forced compositing relies on depth order.
   std::sort(order.begin(), order.end());
@@ -458,6 +488,12 @@ const SweepMetaCell& SweepScene::get(std::int64_t id, std::size_t tile, TileStat
   const auto start = Clock::now();
   kept_bytes_ -= m.bytes();
   if (m.view_serial != serial_) project_for_view(m, *view_, grid_, serial_);
+  if (m.reaches_eye && m.cell.cells.empty()) {  // rays start inside it: eye_inside needs its tets
+    const std::int64_t bytes_before = reader_.stats().bytes_read;
+    m.cell.cells = reader_.read_metacell(id, {field_}).cells;
+    stats.bytes_read += reader_.stats().bytes_read - bytes_before;
+    flag_flat_tets(m);
+  }
   kept_bytes_ += m.bytes();
   stats.seconds_project += seconds_since(start);
   evict_to_fit(tile);  // never the front: the meta-cell handed out

@@ -16,6 +16,7 @@
 #pragma once
 
 #include <array>
+#include <bit>
 #include <cstdint>
 #include <list>
 #include <memory>
@@ -113,26 +114,74 @@ struct PointPixels {
   bool eye;
 };
 
-constexpr std::size_t kFaceBlock = 64;
+constexpr std::size_t kFaceBlock = 64;  // one 64-bit seam mask per run
 
-// One meta-cell as the face sweep needs it.
+// The vertices of a meta-cell's faces: 16-bit local ids when its points allow (B2's meta-cells
+// have ~28 k points), else 32-bit. Three per face.
+class FaceVertices {
+ public:
+  void reset(std::size_t points, std::size_t reserve_faces) {
+    wide_ = points > 0xffff;
+    narrow_.clear();
+    wide_ids_.clear();
+    if (wide_) wide_ids_.reserve(3 * reserve_faces);
+    else narrow_.reserve(3 * reserve_faces);
+  }
+  void push(std::uint32_t a, std::uint32_t b, std::uint32_t c) {
+    if (wide_) wide_ids_.insert(wide_ids_.end(), {a, b, c});
+    else narrow_.insert(narrow_.end(), {static_cast<std::uint16_t>(a), static_cast<std::uint16_t>(b), static_cast<std::uint16_t>(c)});
+  }
+  std::array<std::uint32_t, 3> operator[](std::size_t f) const {
+    if (wide_) return {wide_ids_[3 * f], wide_ids_[3 * f + 1], wide_ids_[3 * f + 2]};
+    return {narrow_[3 * f], narrow_[3 * f + 1], narrow_[3 * f + 2]};
+  }
+  std::size_t size() const { return (wide_ ? wide_ids_.size() : narrow_.size()) / 3; }
+  void shrink_to_fit() {
+    narrow_.shrink_to_fit();
+    wide_ids_.shrink_to_fit();
+  }
+  std::size_t bytes() const { return narrow_.capacity() * sizeof(std::uint16_t) + wide_ids_.capacity() * sizeof(std::uint32_t); }
+
+ private:
+  bool wide_ = false;
+  std::vector<std::uint16_t> narrow_;
+  std::vector<std::uint32_t> wide_ids_;
+};
+
+// One meta-cell as the face sweep needs it. The cache holds these, so they are kept small: faces
+// name their vertices directly (no tets), seam indices are stored for seam faces only, and per
+// view only depths and pixel bounds are kept. Tets are dropped once the faces are built, and read
+// again only for a view whose eye reaches the meta-cell (rays starting inside a tet).
 struct SweepMetaCell {
+  static constexpr std::uint8_t kFlip = 1;    // the outward normal of the projecting tet is -(b - a) x (c - a)
+  static constexpr std::uint8_t kShared = 2;  // a non-seam face two tets here hold
+
   std::int64_t id = -1;
-  format::MetaCell cell;             // fields[0] is the rendered scalar
-  std::vector<std::uint8_t> flat;    // per tet: zero volume (never projected, still a holder)
-  // Distinct faces with a tet of non-zero volume: (tet << 2) | f of the first such tet (f = the
-  // vertex opposite the face), the seam registry index or kNoSeam, and for non-seam faces whether
-  // two tets here hold it.
-  std::vector<std::uint32_t> face_tet, face_seam;
-  std::vector<std::uint8_t> face_shared;
-  // Per view (view_serial): every point projected, its pixel bounds, and whether some point
-  // reaches the eye plane.
+  format::MetaCell cell;             // fields[0] is the rendered scalar; cells empty unless needed
+  std::vector<std::uint8_t> flat;    // per tet while cells are held: zero volume
+  // Distinct faces with a tet of non-zero volume, each in the order (f + 1, f + 2, f + 3) of the
+  // first such tet's vertices (f = the vertex opposite the face), with flags; the seam registry
+  // index of seam faces: per run of kFaceBlock faces a mask of its seam faces and where their
+  // indices start in seam_ids.
+  FaceVertices face_vertices;
+  std::vector<std::uint8_t> face_flags;
+  std::vector<std::uint64_t> block_seam_mask;
+  std::vector<std::uint32_t> block_seam_start, seam_ids;
+  // Per view (view_serial): every point's depth and pixel bounds, and whether some point reaches
+  // the eye plane.
   std::uint64_t view_serial = 0;
-  std::vector<Vec3> projected;
+  std::vector<double> depth;
   std::vector<PointPixels> pixels;
   std::vector<PointPixels> block_pixels;  // per run of kFaceBlock faces: the union of their boxes
   bool reaches_eye = false;
 
+  std::size_t face_count() const { return face_flags.size(); }
+  std::uint32_t seam(std::size_t f) const {
+    const std::size_t block = f / kFaceBlock, bit = f % kFaceBlock;
+    const std::uint64_t mask = block_seam_mask[block];
+    if (!((mask >> bit) & 1)) return kNoSeam;
+    return seam_ids[block_seam_start[block] + static_cast<std::size_t>(std::popcount(mask & ((std::uint64_t{1} << bit) - 1)))];
+  }
   std::size_t bytes() const;
 };
 
@@ -142,6 +191,8 @@ struct SweepMetaCell {
 // the crossings on either side of it bound segments inside that interval, which add nothing with
 // or without it.
 void build_faces(SweepMetaCell& m, SeamRegistry& seams, bool first_read, const ZeroOpacity* zero);
+// Zero-volume flags of the held tets (src/tet_geometry.hpp).
+void flag_flat_tets(SweepMetaCell& m);
 // Projects the points for a view.
 void project_for_view(SweepMetaCell& m, const View& view, const TileGrid& grid, std::uint64_t serial);
 // The faces whose pixels reach grid tile `tile`, in order of nearest depth (then face index).

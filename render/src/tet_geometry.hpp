@@ -8,6 +8,12 @@
 
 namespace metacell::render::detail {
 
+// Frees a vector's memory: `v = {}` only clears it (it picks the initializer-list assignment).
+template <typename T>
+void release(std::vector<T>& v) {
+  std::vector<T>().swap(v);
+}
+
 // A tet as four outward half-spaces plus its linear scalar s(x) = gradient . x + offset.
 struct PreparedTet {
   std::array<Vec3, 4> normal;

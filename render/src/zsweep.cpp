@@ -111,7 +111,7 @@ class TileBuffer {
       if (detail::composite(integrate, list.data(), list.data() + (end - list.begin()), cutoff, sums_[i])) {
         done_[i] = 1;
         --remaining_;
-        list = {};
+        detail::release(list);
       } else {
         list.erase(list.begin(), end);
       }

@@ -103,11 +103,11 @@ class FaceBuffer {
     const auto& seams = scene.seams();
     faces_for_tile(m, scene.grid(), tile_index, faces_);
     for (const std::uint32_t f : faces_) {
-      const std::uint32_t seam = m.face_seam[f];
+      const std::uint32_t seam = m.seam(f);
       if (seam != kNoSeam && !projects_seam(scene, seams[seam], m.id, own_rank)) continue;
       overflowing_.clear();
       double near = 0;
-      added += project_face(m, f, near);
+      added += project_face(m, f, seam, near);
       for (const std::size_t i : overflowing_) {
         if (composite_pixel(i, scene, std::min(near, front(next_event, i)))) ++passes;
         cap_[i] = static_cast<std::uint32_t>(std::max(kListCap, 2 * lists_[i].size()));
@@ -176,7 +176,7 @@ class FaceBuffer {
     if (finished || sums_[i].alpha >= cutoff) {
       done_[i] = 1;
       --remaining_;
-      if (list.capacity() > 4 * kListCap) list = {};
+      if (list.capacity() > 4 * kListCap) release(list);
       list.clear();
     } else {
       list.erase(list.begin(), list.begin() + static_cast<std::ptrdiff_t>(k - 1));  // the last is the next start
@@ -228,40 +228,36 @@ class FaceBuffer {
     return true;
   }
 
-  // Pixel box of some projected points within the tile; false when empty. Points behind the eye: whole tile.
-  bool box(std::initializer_list<const Vec3*> projected, std::array<int, 4>& out) const {
-    double x0 = std::numeric_limits<double>::max(), y0 = x0, x1 = -x0, y1 = -x0;
-    for (const Vec3* q : projected) {
-      if (!((*q)[2] > 1e-12)) {
+  // Pixel box of some points (their per-view pixel bounds) within the tile; false when empty.
+  // A point reaching the eye plane: the whole tile.
+  bool box(std::initializer_list<const PointPixels*> points, std::array<int, 4>& out) const {
+    int x0 = std::numeric_limits<int>::max(), y0 = x0, x1 = std::numeric_limits<int>::min(), y1 = x1;
+    for (const PointPixels* p : points) {
+      if (p->eye) {
         out = {tile_.x0, tile_.y0, tile_.x1 - 1, tile_.y1 - 1};
         return true;
       }
-      x0 = std::min(x0, (*q)[0]);
-      x1 = std::max(x1, (*q)[0]);
-      y0 = std::min(y0, (*q)[1]);
-      y1 = std::max(y1, (*q)[1]);
+      x0 = std::min<int>(x0, p->x0);
+      y0 = std::min<int>(y0, p->y0);
+      x1 = std::max<int>(x1, p->x1);
+      y1 = std::max<int>(y1, p->y1);
     }
-    const std::array<int, 4> px = covered_pixels(x0, y0, x1, y1);
-    out = {std::max(tile_.x0, px[0]), std::max(tile_.y0, px[1]), std::min(tile_.x1 - 1, px[2]), std::min(tile_.y1 - 1, px[3])};
+    out = {std::max(tile_.x0, x0), std::max(tile_.y0, y0), std::min(tile_.x1 - 1, x1), std::min(tile_.y1 - 1, y1)};
     return out[0] <= out[2] && out[1] <= out[3];
   }
 
-  std::int64_t project_face(const SweepMetaCell& m, std::uint32_t face, double& near) {
-    const std::uint32_t tet_face = m.face_tet[face];
-    const auto& tet = m.cell.cells[tet_face >> 2];
-    const int f = static_cast<int>(tet_face & 3);
-    const auto vertex = [&](int k) { return static_cast<std::size_t>(tet[static_cast<std::size_t>(k)]); };
-    const std::size_t ia = vertex((f + 1) % 4), ib = vertex((f + 2) % 4), ic = vertex((f + 3) % 4);
+  std::int64_t project_face(const SweepMetaCell& m, std::uint32_t face, std::uint32_t seam, double& near) {
+    const std::array<std::uint32_t, 3> v = m.face_vertices[face];
+    const std::size_t ia = v[0], ib = v[1], ic = v[2];
     const Vec3 &a = m.cell.points[ia], &b = m.cell.points[ib], &c = m.cell.points[ic];
     const std::vector<double>& scalar = m.cell.fields[0];
     const double sa = scalar[ia], sb = scalar[ib], sc = scalar[ic];
-    near = std::min({m.projected[ia][2], m.projected[ib][2], m.projected[ic][2]});
+    near = std::min({m.depth[ia], m.depth[ib], m.depth[ic]});
     std::array<int, 4> bb;
-    if (!box({&m.projected[ia], &m.projected[ib], &m.projected[ic]}, bb)) return 0;
+    if (!box({&m.pixels[ia], &m.pixels[ib], &m.pixels[ic]}, bb)) return 0;
     Vec3 outward = cross(sub(b, a), sub(c, a));
-    if (dot(outward, sub(m.cell.points[vertex(f)], a)) > 0) outward = {-outward[0], -outward[1], -outward[2]};
-    const std::uint32_t seam = m.face_seam[face];
-    const bool shared = seam == kNoSeam && m.face_shared[face];
+    if (m.face_flags[face] & SweepMetaCell::kFlip) outward = {-outward[0], -outward[1], -outward[2]};
+    const bool shared = (m.face_flags[face] & SweepMetaCell::kShared) != 0;
     const Vec3 e1 = sub(b, a), e2 = sub(c, a);
     const double s_lo = std::min({sa, sb, sc}), s_hi = std::max({sa, sb, sc});
     std::int64_t added = 0;
@@ -324,11 +320,11 @@ class FaceBuffer {
   std::int64_t eye_inside(const SweepMetaCell& m, std::size_t c) {
     const auto& tet = m.cell.cells[c];
     bool reaches_eye = false;
-    for (int k = 0; k < 4; ++k) reaches_eye = reaches_eye || !(m.projected[static_cast<std::size_t>(tet[static_cast<std::size_t>(k)])][2] > 1e-12);
+    for (int k = 0; k < 4; ++k) reaches_eye = reaches_eye || m.pixels[static_cast<std::size_t>(tet[static_cast<std::size_t>(k)])].eye;
     if (!reaches_eye) return 0;
     std::array<int, 4> bb;
-    if (!box({&m.projected[static_cast<std::size_t>(tet[0])], &m.projected[static_cast<std::size_t>(tet[1])],
-              &m.projected[static_cast<std::size_t>(tet[2])], &m.projected[static_cast<std::size_t>(tet[3])]},
+    if (!box({&m.pixels[static_cast<std::size_t>(tet[0])], &m.pixels[static_cast<std::size_t>(tet[1])],
+              &m.pixels[static_cast<std::size_t>(tet[2])], &m.pixels[static_cast<std::size_t>(tet[3])]},
              bb))
       return 0;
     std::array<Vec3, 4> p;
