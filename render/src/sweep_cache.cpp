@@ -28,17 +28,20 @@ void grid_lookup(TileGrid& g) {
       g.row_of_y[static_cast<std::size_t>(y - g.ys.front())] = j;
 }
 
-// Face entries bucketed by their smallest vertex; within a bucket sorted by (k1, k2, tet/face).
+// Face entries bucketed by their smallest vertex; within a bucket sorted by (k1, k2, opposite).
+// Everything the grouping needs is copied in, so it never looks a tet up at random.
 struct FaceEntry {
-  std::uint32_t k1, k2, tet_face;
-  std::int32_t tag;  // the tet's zero-opacity interval + 1 (0: none), times 2, plus 1 if flat: read
-                     // here, in the bucket, instead of at random in per-tet arrays
+  std::uint32_t k1, k2;
+  std::uint32_t opposite;  // the holding tet's fourth vertex
+  std::uint32_t tag;       // kFlatTag | kBoundaryTag | (the tet's zero-opacity interval + 1) << 2
   bool operator<(const FaceEntry& o) const {
     if (k1 != o.k1) return k1 < o.k1;
     if (k2 != o.k2) return k2 < o.k2;
-    return tet_face < o.tet_face;
+    return opposite < o.opposite;
   }
 };
+constexpr std::uint32_t kFlatTag = 1;      // the tet has zero volume
+constexpr std::uint32_t kBoundaryTag = 2;  // BoundaryFaces flags the face: no other cell holds it
 
 void add_holder(SeamState& state, std::size_t holders, bool nonflat, std::int32_t metacell) {
   state.holders = static_cast<std::uint8_t>(std::min<std::size_t>(2, state.holders + holders));
@@ -60,7 +63,7 @@ PointPixels point_pixels(const Vec3& q, const TileGrid& g) {
 
 // A face's pixel box (min and max over its points); `eye` if a point reaches the eye plane.
 [[gnu::always_inline]] inline PointPixels face_pixels(const SweepMetaCell& m, std::size_t face) {
-  const std::array<std::uint32_t, 3> v = m.face_vertices[face];
+  const std::array<std::uint32_t, 4> v = m.face_vertices[face];
   const PointPixels& a = m.pixels[v[0]];
   const PointPixels& b = m.pixels[v[1]];
   const PointPixels& c = m.pixels[v[2]];
@@ -73,7 +76,7 @@ bool box_reaches(const PointPixels& p, const Tile& t) {
 }
 
 double face_near(const SweepMetaCell& m, std::size_t face) {
-  const std::array<std::uint32_t, 3> v = m.face_vertices[face];
+  const std::array<std::uint32_t, 4> v = m.face_vertices[face];
   return std::min({m.depth[v[0]], m.depth[v[1]], m.depth[v[2]]});
 }
 
@@ -182,7 +185,10 @@ std::size_t SweepMetaCell::bytes() const {
          vector_bytes(depth) + vector_bytes(pixels) + vector_bytes(block_pixels);
 }
 
-void build_faces(SweepMetaCell& m, SeamRegistry& seams, bool first_read, const ZeroOpacity* zero) {
+void build_faces(SweepMetaCell& m, SeamRegistry& seams, bool first_read, std::vector<std::uint32_t>& seam_memo,
+                 const ZeroOpacity* zero) {
+  if (first_read) seam_memo.clear();
+  std::size_t memo_next = 0;
   const auto& tets = m.cell.cells;
   const std::size_t n = tets.size(), points = m.cell.points.size();
   if (n >= (std::size_t{1} << 30)) throw RenderError("meta-cell " + std::to_string(m.id) + ": too many cells to render");
@@ -228,19 +234,21 @@ void build_faces(SweepMetaCell& m, SeamRegistry& seams, bool first_read, const Z
   }
   for (std::size_t i = 0; i < points; ++i) start[i + 1] += start[i];
   entries.resize(4 * n);
+  const bool with_boundary = m.cell.boundary_faces.size() == n;
   {
     thread_local std::vector<std::uint32_t> fill;
     fill.assign(start.begin(), start.end() - 1);
     for (std::size_t c = 0; c < n; ++c) {
       const auto& s = sorted[c];
-      const auto face = [&](std::size_t dropped) {
-        return static_cast<std::uint32_t>(c << 2) | ((opposite[c] >> (2 * dropped)) & 3u);
+      const std::uint32_t tet_tag = static_cast<std::uint32_t>(zone[c] + 1) << 2 | (m.flat[c] ? kFlatTag : 0);
+      const std::uint8_t boundary = with_boundary ? m.cell.boundary_faces[c] : 0;
+      const auto tag = [&](std::size_t dropped) {  // bit f of BoundaryFaces: the face opposite slot f
+        return tet_tag | (((boundary >> ((opposite[c] >> (2 * dropped)) & 3u)) & 1u) ? kBoundaryTag : 0);
       };
-      const std::int32_t tag = (zone[c] + 1) * 2 + m.flat[c];
-      entries[fill[s[1]]++] = {s[2], s[3], face(0), tag};
-      entries[fill[s[0]]++] = {s[2], s[3], face(1), tag};
-      entries[fill[s[0]]++] = {s[1], s[3], face(2), tag};
-      entries[fill[s[0]]++] = {s[1], s[2], face(3), tag};
+      entries[fill[s[1]]++] = {s[2], s[3], s[0], tag(0)};
+      entries[fill[s[0]]++] = {s[2], s[3], s[1], tag(1)};
+      entries[fill[s[0]]++] = {s[1], s[3], s[2], tag(2)};
+      entries[fill[s[0]]++] = {s[1], s[2], s[3], tag(3)};
     }
   }
   m.face_vertices.reset(points, 2 * n + 16);
@@ -249,18 +257,8 @@ void build_faces(SweepMetaCell& m, SeamRegistry& seams, bool first_read, const Z
   m.block_seam_mask.clear();
   m.block_seam_start.clear();
   m.seam_ids.clear();
-  // The projecting tet's vertices in the order (f + 1, f + 2, f + 3), and whether the outward
-  // normal is the reverse of (b - a) x (c - a): decided here once, as the sweep decided it per face.
-  const auto add_face = [&](std::uint32_t tet_face, std::uint32_t seam, bool shared) {
-    const auto& tet = tets[tet_face >> 2];
-    const int f = static_cast<int>(tet_face & 3);
-    const auto vertex = [&](int k) { return static_cast<std::uint32_t>(tet[static_cast<std::size_t>(k)]); };
-    const std::uint32_t ia = vertex((f + 1) % 4), ib = vertex((f + 2) % 4), ic = vertex((f + 3) % 4);
-    const Vec3 &a = m.cell.points[ia], &b = m.cell.points[ib], &c = m.cell.points[ic];
-    const Vec3 e1{b[0] - a[0], b[1] - a[1], b[2] - a[2]}, e2{c[0] - a[0], c[1] - a[1], c[2] - a[2]};
-    const Vec3 outward{e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
-    const Vec3& d = m.cell.points[vertex(f)];
-    const bool flip = outward[0] * (d[0] - a[0]) + outward[1] * (d[1] - a[1]) + outward[2] * (d[2] - a[2]) > 0;
+  // The face (k0, k1, k2) and the fourth vertex of the tet projecting it, which orients it.
+  const auto add_face = [&](std::uint32_t k0, const FaceEntry& e, std::uint32_t seam, bool shared) {
     const std::size_t index = m.face_flags.size();
     if (index % kFaceBlock == 0) {
       m.block_seam_mask.push_back(0);
@@ -270,9 +268,8 @@ void build_faces(SweepMetaCell& m, SeamRegistry& seams, bool first_read, const Z
       m.block_seam_mask.back() |= std::uint64_t{1} << (index % kFaceBlock);
       m.seam_ids.push_back(seam);
     }
-    m.face_vertices.push(ia, ib, ic);
-    m.face_flags.push_back(static_cast<std::uint8_t>((flip ? SweepMetaCell::kFlip : 0) |
-                                                     (seam == kNoSeam && shared ? SweepMetaCell::kShared : 0)));
+    m.face_vertices.push({k0, e.k1, e.k2, e.opposite});
+    m.face_flags.push_back(seam == kNoSeam && shared ? SweepMetaCell::kShared : 0);
   };
   const auto metacell = static_cast<std::int32_t>(m.id);
   for (std::size_t k0 = 0; k0 < points; ++k0) {
@@ -280,31 +277,33 @@ void build_faces(SweepMetaCell& m, SeamRegistry& seams, bool first_read, const Z
     std::sort(begin, end);
     for (auto group = begin; group != end;) {
       auto next = group;
-      std::uint32_t first_nonflat = kNoSeam;
+      const FaceEntry* first_nonflat = nullptr;
       bool any_flat = false;
       while (next != end && next->k1 == group->k1 && next->k2 == group->k2) {
-        if (next->tag & 1) any_flat = true;
-        else if (first_nonflat == kNoSeam) first_nonflat = next->tet_face;
+        if (next->tag & kFlatTag) any_flat = true;
+        else if (!first_nonflat) first_nonflat = &*next;
         ++next;
       }
       const auto holders = static_cast<std::size_t>(next - group);
       // A face one tet here holds may have its other side in another meta-cell: counted by key
       // over the meta-cells read (as a single tile's sweep counts them). Only the mesh boundary is
       // known in advance (BoundaryFaces: no other cell anywhere holds the face).
-      const bool mesh_boundary =
-          holders == 1 && !any_flat && m.cell.boundary_faces.size() == n &&
-          ((m.cell.boundary_faces[group->tet_face >> 2] >> (group->tet_face & 3)) & 1) != 0;
+      const bool mesh_boundary = holders == 1 && !any_flat && (group->tag & kBoundaryTag) != 0;
       std::uint32_t seam = kNoSeam;
       if ((holders == 1 || any_flat) && !mesh_boundary) {
-        seam = seams.index({m.cell.global_ids[k0], m.cell.global_ids[group->k1], m.cell.global_ids[group->k2]});
-        if (first_read) add_holder(seams[seam], holders, first_nonflat != kNoSeam, metacell);
-        if (first_read) seams.touch();
+        if (first_read) {
+          seam = seams.index({m.cell.global_ids[k0], m.cell.global_ids[group->k1], m.cell.global_ids[group->k2]});
+          seam_memo.push_back(seam);
+          add_holder(seams[seam], holders, first_nonflat != nullptr, metacell);
+          seams.touch();
+        } else {
+          if (memo_next >= seam_memo.size()) throw RenderError("meta-cell " + std::to_string(m.id) + ": its seam faces changed between reads");
+          seam = seam_memo[memo_next++];
+        }
       }
-      const bool hidden = holders == 2 && seam == kNoSeam && (group->tag >> 1) > 0 &&
-                          (group->tag >> 1) == ((group + 1)->tag >> 1);
-      if (first_nonflat != kNoSeam && !hidden) {
-        add_face(first_nonflat, seam, holders >= 2);
-      }
+      const bool hidden = holders == 2 && seam == kNoSeam && (group->tag >> 2) > 0 &&
+                          (group->tag >> 2) == ((group + 1)->tag >> 2);
+      if (first_nonflat && !hidden) add_face(static_cast<std::uint32_t>(k0), *first_nonflat, seam, holders >= 2);
       group = next;
     }
   }
@@ -355,20 +354,43 @@ void project_for_view(SweepMetaCell& m, const View& view, const TileGrid& grid, 
   }
 }
 
-void faces_for_tile(const SweepMetaCell& m, const TileGrid& grid, std::size_t tile, std::vector<std::uint32_t>& out) {
+void faces_for_tile(const SweepMetaCell& m, const TileGrid& grid, std::size_t tile, std::vector<std::uint32_t>& out,
+                    std::vector<double>& later_near) {
   const Tile t = grid.tile(tile);
-  thread_local std::vector<std::pair<double, std::uint32_t>> order;
-  order.clear();
+  thread_local std::vector<std::pair<double, std::uint32_t>> found;
+  found.clear();
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
   for (std::size_t block = 0; block < m.block_pixels.size(); ++block) {
     if (!box_reaches(m.block_pixels[block], t)) continue;
     const std::size_t end = std::min((block + 1) * kFaceBlock, m.face_count());
     for (std::size_t f = block * kFaceBlock; f < end; ++f)
-      if (box_reaches(face_pixels(m, f), t)) order.emplace_back(face_near(m, f), static_cast<std::uint32_t>(f));
+      if (box_reaches(face_pixels(m, f), t)) {
+        const double near = face_near(m, f);
+        lo = std::min(lo, near);
+        hi = std::max(hi, near);
+        found.emplace_back(near, static_cast<std::uint32_t>(f));
+      }
   }
-  // By nearest depth, then face index: the sweep's forced compositing relies on depth order.
-  std::sort(order.begin(), order.end());
-  out.clear();
-  for (const auto& entry : order) out.push_back(entry.second);
+  out.resize(found.size());
+  later_near.resize(found.size());
+  // Roughly by nearest depth: a counting sort into depth buckets (a full sort of every tile's faces
+  // cost more than projecting them). Forced compositing needs only a bound below every face still
+  // to come, which the exact suffix minimum gives whatever the order within a bucket.
+  const std::size_t buckets = std::clamp<std::size_t>(found.size() / 8, 1, 4096);
+  const double scale = hi > lo ? static_cast<double>(buckets) / (hi - lo) : 0.0;
+  const auto bucket_of = [&](double near) {
+    return std::min(buckets - 1, static_cast<std::size_t>(std::max(0.0, (near - lo) * scale)));
+  };
+  thread_local std::vector<std::uint32_t> start;
+  start.assign(buckets + 1, 0);
+  for (const auto& entry : found) ++start[bucket_of(entry.first) + 1];
+  for (std::size_t k = 0; k < buckets; ++k) start[k + 1] += start[k];
+  for (const auto& entry : found) {
+    const std::uint32_t position = start[bucket_of(entry.first)]++;
+    out[position] = entry.second;
+    later_near[position] = entry.first;
+  }
+  for (std::size_t p = later_near.size(); p-- > 1;) later_near[p - 1] = std::min(later_near[p - 1], later_near[p]);
 }
 
 ProjectedBox project_box(const format::Bounds& b, const View& view) {
@@ -395,6 +417,7 @@ SweepScene::SweepScene(format::ContainerReader& reader, std::size_t field, const
   const auto& table = reader.table();
   visible_.assign(table.size(), 0);
   registered_.assign(table.size(), 0);
+  seam_memo_.resize(table.size());
   rank_.assign(table.size(), -1);
   for (std::size_t id = 0; id < table.size(); ++id) {
     const format::MetaCellRecord& rec = table[id];
@@ -475,7 +498,8 @@ const SweepMetaCell& SweepScene::get(std::int64_t id, std::size_t tile, TileStat
     stats.bytes_read += reader_.stats().bytes_read - bytes_before;
     stats.seconds_read += seconds_since(start);
     const auto build = Clock::now();
-    build_faces(*m, seams_, !registered_[static_cast<std::size_t>(id)], options_.skip_invisible ? &zero_ : nullptr);
+    build_faces(*m, seams_, !registered_[static_cast<std::size_t>(id)], seam_memo_[static_cast<std::size_t>(id)],
+                options_.skip_invisible ? &zero_ : nullptr);
     registered_[static_cast<std::size_t>(id)] = 1;
     stats.seconds_project += seconds_since(build);
     kept_.push_front(std::move(m));

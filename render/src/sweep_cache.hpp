@@ -117,25 +117,27 @@ struct PointPixels {
 constexpr std::size_t kFaceBlock = 64;  // one 64-bit seam mask per run
 
 // The vertices of a meta-cell's faces: 16-bit local ids when its points allow (B2's meta-cells
-// have ~28 k points), else 32-bit. Three per face.
+// have ~28 k points), else 32-bit. Four per face: the face's three, then the projecting tet's
+// fourth, which orients the face where it is projected (most faces never are, so that is cheaper
+// than orienting all when they are built).
 class FaceVertices {
  public:
   void reset(std::size_t points, std::size_t reserve_faces) {
     wide_ = points > 0xffff;
     narrow_.clear();
     wide_ids_.clear();
-    if (wide_) wide_ids_.reserve(3 * reserve_faces);
-    else narrow_.reserve(3 * reserve_faces);
+    if (wide_) wide_ids_.reserve(4 * reserve_faces);
+    else narrow_.reserve(4 * reserve_faces);
   }
-  void push(std::uint32_t a, std::uint32_t b, std::uint32_t c) {
-    if (wide_) wide_ids_.insert(wide_ids_.end(), {a, b, c});
-    else narrow_.insert(narrow_.end(), {static_cast<std::uint16_t>(a), static_cast<std::uint16_t>(b), static_cast<std::uint16_t>(c)});
+  void push(const std::array<std::uint32_t, 4>& v) {
+    if (wide_) wide_ids_.insert(wide_ids_.end(), v.begin(), v.end());
+    else
+      for (const std::uint32_t id : v) narrow_.push_back(static_cast<std::uint16_t>(id));
   }
-  std::array<std::uint32_t, 3> operator[](std::size_t f) const {
-    if (wide_) return {wide_ids_[3 * f], wide_ids_[3 * f + 1], wide_ids_[3 * f + 2]};
-    return {narrow_[3 * f], narrow_[3 * f + 1], narrow_[3 * f + 2]};
+  std::array<std::uint32_t, 4> operator[](std::size_t f) const {
+    if (wide_) return {wide_ids_[4 * f], wide_ids_[4 * f + 1], wide_ids_[4 * f + 2], wide_ids_[4 * f + 3]};
+    return {narrow_[4 * f], narrow_[4 * f + 1], narrow_[4 * f + 2], narrow_[4 * f + 3]};
   }
-  std::size_t size() const { return (wide_ ? wide_ids_.size() : narrow_.size()) / 3; }
   void shrink_to_fit() {
     narrow_.shrink_to_fit();
     wide_ids_.shrink_to_fit();
@@ -153,14 +155,13 @@ class FaceVertices {
 // view only depths and pixel bounds are kept. Tets are dropped once the faces are built, and read
 // again only for a view whose eye reaches the meta-cell (rays starting inside a tet).
 struct SweepMetaCell {
-  static constexpr std::uint8_t kFlip = 1;    // the outward normal of the projecting tet is -(b - a) x (c - a)
-  static constexpr std::uint8_t kShared = 2;  // a non-seam face two tets here hold
+  static constexpr std::uint8_t kShared = 1;  // a non-seam face two tets here hold
 
   std::int64_t id = -1;
   format::MetaCell cell;             // fields[0] is the rendered scalar; cells empty unless needed
   std::vector<std::uint8_t> flat;    // per tet while cells are held: zero volume
-  // Distinct faces with a tet of non-zero volume, each in the order (f + 1, f + 2, f + 3) of the
-  // first such tet's vertices (f = the vertex opposite the face), with flags; the seam registry
+  // Distinct faces with a tet of non-zero volume: their vertices in ascending local id, then the
+  // fourth vertex of such a tet (which orients the face), and flags; the seam registry
   // index of seam faces: per run of kFaceBlock faces a mask of its seam faces and where their
   // indices start in seam_ids.
   FaceVertices face_vertices;
@@ -186,19 +187,24 @@ struct SweepMetaCell {
 };
 
 // Builds the faces of a freshly read meta-cell; `first_read` adds its holders to the registry
-// (a meta-cell read again after eviction must not count twice). With `zero` given, a face between
+// (a meta-cell read again after eviction must not count twice) and records in `seam_memo` the
+// registry index of each seam face in build order; a later read takes them from there instead of
+// hashing global ids again (the order is the same: same tets, same sort). With `zero` given, a face between
 // two tets of the meta-cell whose scalars all lie in one zero-attenuation interval is left out:
 // the crossings on either side of it bound segments inside that interval, which add nothing with
 // or without it.
-void build_faces(SweepMetaCell& m, SeamRegistry& seams, bool first_read, const ZeroOpacity* zero);
+void build_faces(SweepMetaCell& m, SeamRegistry& seams, bool first_read, std::vector<std::uint32_t>& seam_memo,
+                 const ZeroOpacity* zero);
 // Zero-volume flags of the held tets (src/tet_geometry.hpp).
 void flag_flat_tets(SweepMetaCell& m);
 // Projects the points for a view.
 void project_for_view(SweepMetaCell& m, const View& view, const TileGrid& grid, std::uint64_t serial);
-// The faces whose pixels reach grid tile `tile`, in order of nearest depth (then face index).
-// Scanning the faces per tile costs a few nanoseconds a face; binning them for every tile when a
-// meta-cell is read cost more whenever it was evicted before serving most of its tiles.
-void faces_for_tile(const SweepMetaCell& m, const TileGrid& grid, std::size_t tile, std::vector<std::uint32_t>& out);
+// The faces whose pixels reach grid tile `tile`, roughly in order of nearest depth, and per
+// position the smallest nearest depth of that face and all after it. Scanning the faces per tile
+// costs a few nanoseconds a face; binning them for every tile when a meta-cell is read cost more
+// whenever it was evicted before serving most of its tiles.
+void faces_for_tile(const SweepMetaCell& m, const TileGrid& grid, std::size_t tile, std::vector<std::uint32_t>& out,
+                    std::vector<double>& later_near);
 
 // A meta-cell's box as seen by the view: conservative overlap with tiles and its nearest depth.
 struct ProjectedBox {
@@ -251,6 +257,7 @@ class SweepScene {
   std::vector<std::uint8_t> visible_;
   std::vector<std::int32_t> rank_;
   std::vector<std::uint8_t> registered_;
+  std::vector<std::vector<std::uint32_t>> seam_memo_;  // per meta-cell, see build_faces
   SeamRegistry seams_;
   std::list<std::unique_ptr<SweepMetaCell>> kept_;  // most recently used first
   std::unordered_map<std::int64_t, std::list<std::unique_ptr<SweepMetaCell>>::iterator> where_;

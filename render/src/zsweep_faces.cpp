@@ -11,9 +11,10 @@
 // unread meta-cells. Whether a face is shared is settled before its segments are composited: a
 // meta-cell holding the far side of a face has its nearest depth in front of the crossing, so the
 // sweep has read it. A crossing in front of the sweep depth is final once the next one is too, so
-// each pixel composites the pairs in front of the next meta-cell's nearest depth; within a
-// meta-cell faces are projected in order of their nearest vertex, and a list longer than 64 (or
-// twice what the last forced pass had to keep) forces compositing up to there. A ray starting
+// each pixel composites the pairs in front of where its ray enters the next meta-cell's box;
+// within a meta-cell faces are projected roughly in order of their nearest vertex, and a list
+// longer than 64 (or twice what the last forced pass had to keep) forces compositing up to the
+// nearest vertex of the faces still to come. A ray starting
 // inside the mesh (camera inside) gets a crossing at depth 0 with the scalar of the tet holding
 // its origin. Zero-volume tets are not projected (see tet_geometry.hpp) but do share their faces:
 // they glue their neighbours.
@@ -88,11 +89,12 @@ class FaceBuffer {
   }
   bool all_done() const { return remaining_ == 0; }
 
-  // Projects the faces of one meta-cell that reach the tile and that it projects, in order of
-  // nearest vertex depth; returns the crossings added. When a pixel's list exceeds its cap
-  // (kListCap, or twice the backlog left by the last forced pass), the pixels composite what lies in front of the sweep (the current face's nearest depth, or the
-  // next meta-cell's if that is nearer): VTK's forced compositing, which bounds the lists without
-  // changing the result.
+  // Projects the faces of one meta-cell that reach the tile and that it projects, roughly in order
+  // of nearest vertex depth; returns the crossings added. When a pixel's list exceeds its cap
+  // (kListCap, or twice the backlog left by the last forced pass), the pixel composites what lies
+  // in front of the sweep (the nearest vertex of the faces still to come, or where its ray enters
+  // the next meta-cell's box if that is nearer): VTK's forced compositing, which bounds the lists
+  // without changing the result.
   std::int64_t add_metacell(const SweepScene& scene, const SweepMetaCell& m, std::size_t tile_index, std::size_t next_event,
                             std::int64_t& passes) {
     std::int64_t added = 0;
@@ -101,15 +103,16 @@ class FaceBuffer {
         if (!m.flat[c]) added += eye_inside(m, c);
     const std::int32_t own_rank = scene.rank(m.id);
     const auto& seams = scene.seams();
-    faces_for_tile(m, scene.grid(), tile_index, faces_);
-    for (const std::uint32_t f : faces_) {
+    faces_for_tile(m, scene.grid(), tile_index, faces_, later_near_);
+    for (std::size_t position = 0; position < faces_.size(); ++position) {
+      const std::uint32_t f = faces_[position];
       const std::uint32_t seam = m.seam(f);
       if (seam != kNoSeam && !projects_seam(scene, seams[seam], m.id, own_rank)) continue;
       overflowing_.clear();
-      double near = 0;
-      added += project_face(m, f, seam, near);
+      added += project_face(m, f, seam);
+      // Every face still to come lies behind later_near_[position].
       for (const std::size_t i : overflowing_) {
-        if (composite_pixel(i, scene, std::min(near, front(next_event, i)))) ++passes;
+        if (composite_pixel(i, scene, std::min(later_near_[position], front(next_event, i)))) ++passes;
         cap_[i] = static_cast<std::uint32_t>(std::max(kListCap, 2 * lists_[i].size()));
       }
     }
@@ -246,17 +249,16 @@ class FaceBuffer {
     return out[0] <= out[2] && out[1] <= out[3];
   }
 
-  std::int64_t project_face(const SweepMetaCell& m, std::uint32_t face, std::uint32_t seam, double& near) {
-    const std::array<std::uint32_t, 3> v = m.face_vertices[face];
+  std::int64_t project_face(const SweepMetaCell& m, std::uint32_t face, std::uint32_t seam) {
+    const std::array<std::uint32_t, 4> v = m.face_vertices[face];
     const std::size_t ia = v[0], ib = v[1], ic = v[2];
     const Vec3 &a = m.cell.points[ia], &b = m.cell.points[ib], &c = m.cell.points[ic];
     const std::vector<double>& scalar = m.cell.fields[0];
     const double sa = scalar[ia], sb = scalar[ib], sc = scalar[ic];
-    near = std::min({m.depth[ia], m.depth[ib], m.depth[ic]});
     std::array<int, 4> bb;
     if (!box({&m.pixels[ia], &m.pixels[ib], &m.pixels[ic]}, bb)) return 0;
     Vec3 outward = cross(sub(b, a), sub(c, a));
-    if (m.face_flags[face] & SweepMetaCell::kFlip) outward = {-outward[0], -outward[1], -outward[2]};
+    if (dot(outward, sub(m.cell.points[v[3]], a)) > 0) outward = {-outward[0], -outward[1], -outward[2]};
     const bool shared = (m.face_flags[face] & SweepMetaCell::kShared) != 0;
     const Vec3 e1 = sub(b, a), e2 = sub(c, a);
     const double s_lo = std::min({sa, sb, sc}), s_hi = std::max({sa, sb, sc});
@@ -368,6 +370,7 @@ class FaceBuffer {
   std::vector<Crossing> merged_;
   std::vector<std::size_t> overflowing_;
   std::vector<std::uint32_t> faces_;
+  std::vector<double> later_near_;
   std::size_t events_ = 0;
   std::vector<float> fronts_;  // (events_ + 1) rows of pixels_, see set_fronts
   ZeroOpacity zero_;
