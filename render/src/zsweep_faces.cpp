@@ -70,7 +70,12 @@ class FaceBuffer {
     direction_.resize(n);
     norm_.resize(n);
     if (lists_.size() < n) lists_.resize(n);
-    for (std::size_t i = 0; i < n; ++i) lists_[i].clear();
+    // A few pixels of a tile can hold long lists (where meta-cell boxes overlap along the ray);
+    // their memory is not kept for the next tile.
+    for (std::size_t i = 0; i < n; ++i) {
+      if (lists_[i].capacity() > 2 * kListCap) release(lists_[i]);
+      else lists_[i].clear();
+    }
     sums_.assign(n, PixelSum{});
     done_.assign(n, 0);
     sorted_epoch_.assign(n, 0);
