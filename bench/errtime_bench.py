@@ -38,7 +38,7 @@ def render_variants(ctx):
     v += [("tet clip", {"tet_clip": True})]
     v += kernel_variants(ctx)
     if not ctx.quick:
-        v.append(("renderer defaults", {"size": 512, "tiles": "16x16"}))
+        v.append(("renderer defaults", {"size": 512, "tiles": "8x8"}))  # = --tiles auto at 512x512
     return v
 
 
@@ -55,7 +55,7 @@ def render_point(ctx, knob, opts, refs):
     tag = "et_%s_%d_%s_%g%s_%s" % ("B0", o["size"], o["tiles"], o["cutoff"], "_clip" if o.get("tet_clip") else "",
                                    kernel_label(o).replace(" ", ""))
     walls = []
-    reps = 1 if o["tiles"] == "16x16" else min(2, ctx.repeats)  # the expensive points are run once
+    reps = 1 if o["size"] == 512 or o["tiles"] == "16x16" else min(2, ctx.repeats)  # the expensive points are run once
     for k in range(reps):
         wall, _, st, _, pfms = rb.metacell_render(ctx, "B0", 1, tag + "_r%d" % k, size=size, extra=extra)
         walls.append(wall)

@@ -73,7 +73,7 @@ def configure(ctx):
         ctx.reference_views = {"B0": 1, "LOX": 1}
         ctx.zsweep_views = {}  # ~20 s a frame: the full mode only
         ctx.render_size = 128
-        ctx.render_extra = []  # the renderer's default tiles (16x16) cost little since its face cache
+        ctx.render_extra = []  # the renderer's default tiles (about 64 px) cost little since its face cache
         ctx.iso_reserve = 0.0
         ctx.render_reserve = 10.0
         ctx.reserve = 20.0

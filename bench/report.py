@@ -465,9 +465,11 @@ def errtime_section(d, r, p):
           "`--preint-size N`, an N×N table of the mean attenuation and attenuation-weighted colour: the curve "
           "labelled kernel). Other knobs are varied around %d², "
           "4×4 tiles, cutoff 0.999 (every tile projects all tets of the meta-cells it overlaps, so the tile "
-          "count sets the cost); the renderer's defaults are 512×512, 16×16 tiles, cutoff 0.999 (the star). VTK points: its mappers "
+          "count sets the cost); the renderer's defaults are 512×512, %s tiles, cutoff 0.999 (the star). VTK points: its mappers "
           "and the ray caster's integrators at %d² (cold process time incl. reading the VTU)."
-          % ((rr.get("base", {}).get("size", 256),) * 2), "")
+          % (rr.get("base", {}).get("size", 256),
+             next((q["options"]["tiles"] for q in rr.get("metacell", []) if q["knob"] == "renderer defaults"), "8x8"),
+             rr.get("base", {}).get("size", 256)), "")
         if rr.get("metacell") and all(q["rmse_255"] == 0 for q in rr["metacell"]):
             d("Every metacell point matches the reference exactly (RMSE 0 in the float images): none of the "
               "knobs this build exposes is an approximation, so they trade nothing but time here; the plot "
@@ -494,17 +496,17 @@ def errtime_section(d, r, p):
             for q in pts:
                 o = q["options"]
                 lab = {"size": "%d²" % o["size"], "tiles": o["tiles"], "opacity cutoff": "%g" % o["cutoff"],
-                       "tet clip": "clip", "renderer defaults": "512², 16x16",
+                       "tet clip": "clip", "renderer defaults": "512², " + o["tiles"],
                        "kernel": ("preint %d" % o.get("preint_size", 0)) if o.get("kernel") == "preintegrated"
                        else o.get("kernel", "exact")}[k]
                 ax.annotate(lab, (q["wall"]["median"], max(q["rmse_255"], 1e-4)), fontsize=7)
-        dflt = [q for q in rr.get("metacell", []) if q["options"]["tiles"] == "16x16" and q["options"]["cutoff"] == 0.999
+        dflt = [q for q in rr.get("metacell", []) if q["knob"] == "renderer defaults"
                 and not q["options"].get("tet_clip") and q["options"]["size"] == 512
                 and q["options"].get("kernel", "exact") == "exact"]
         for q in dflt:
             ax.plot(q["wall"]["median"], max(q["rmse_255"], 1e-4), "k*", ms=14, mfc="none")
         if dflt:
-            ax.plot([], [], "k*", ms=10, mfc="none", label="renderer defaults (512², 16x16, 0.999)")
+            ax.plot([], [], "k*", ms=10, mfc="none", label="renderer defaults (512², %s tiles, 0.999)" % dflt[0]["options"]["tiles"])
         for q in rr.get("vtk", []):
             ax.plot(q["wall"], q["rmse_255"], "s", ms=8, label="VTK %s%s" % (q["mapper"], " " + q["integrator"] if q["integrator"] else ""))
         ax.set_xscale("log")

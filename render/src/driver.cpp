@@ -38,7 +38,7 @@ constexpr int kTagRequest = 1, kTagAssign = 2, kTagWorkerSummary = 3;
 constexpr int kHeader = 13;  // doubles before the pixels in a tile result
 
 struct Options {
-  std::string input, output, field, tf = "grayscale-ramp", size = "512x512", tiles = "16x16", camera_file;
+  std::string input, output, field, tf = "grayscale-ramp", size = "512x512", tiles = "auto", camera_file;
   std::string background = "0,0,0", float_output, stats_output;
   std::string kernel = "exact", schedule = "dynamic";
   int preint_size = 256;
@@ -89,11 +89,21 @@ struct Job {
   bool static_schedule = false;
 };
 
+// The default tile edge: per tile, pixel lists stay small (their memory is the tile's), while a
+// kept meta-cell serves fewer, larger tiles, so fewer are read again (six B2 views at 512x512 read
+// 921 meta-cells with 64-pixel tiles, 1113 with 32-pixel ones, at the same cache size).
+constexpr int kAutoTile = 64;
+
 Job prepare_job(const Options& opt, const format::ContainerReader& reader) {
   Job job;
   job.opt = opt;
   std::tie(job.width, job.height) = parse_pair(opt.size, "--size");
-  std::tie(job.render.tiles_x, job.render.tiles_y) = parse_pair(opt.tiles, "--tiles");
+  if (opt.tiles == "auto") {  // tiles of about kAutoTile pixels
+    job.render.tiles_x = std::max(1, (job.width + kAutoTile / 2) / kAutoTile);
+    job.render.tiles_y = std::max(1, (job.height + kAutoTile / 2) / kAutoTile);
+  } else {
+    std::tie(job.render.tiles_x, job.render.tiles_y) = parse_pair(opt.tiles, "--tiles");
+  }
   job.render.opacity_cutoff = opt.cutoff;
   job.render.face_sweep = !opt.tet_clip;
   job.render.skip_invisible = !opt.read_invisible;
@@ -375,8 +385,8 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--camera", o.camera_file, "camera JSON {position, focal_point, view_up, view_angle, orthographic, parallel_scale}");
   app.add_flag("--ortho", o.ortho, "orthographic projection");
   app.add_option("--tiles", o.tiles,
-                 "tiles WxH (default 16x16: a tile visits only the faces that reach it, so small tiles cost little "
-                 "and keep their pixel lists in cache; 1x1 holds lists for the whole image)");
+                 "tiles WxH, or auto (default: tiles of about 64x64 pixels, 8x8 at 512x512; a tile visits only the "
+                 "faces that reach it, and its pixel lists take memory; 1x1 holds lists for the whole image)");
   app.add_option("--cache-mb", o.cache_mb,
                  "per worker, keep read meta-cells (faces, per-view projection) up to this many MiB (default 80: a B2 renderer stays under 256 MB over six views)")
       ->check(CLI::Range(1, 1 << 20));
