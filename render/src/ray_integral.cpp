@@ -7,6 +7,7 @@
 // cancellation anywhere). Above kThick zeta <= exp(-kThick / 2) and the closed forms in erfcx /
 // Dawson are well conditioned.
 #include <algorithm>
+#include <iterator>
 #include <cmath>
 #include <numbers>
 #include <type_traits>
@@ -106,11 +107,14 @@ template <int Terms>
 
 // 1 - exp(-x) = x (1 - x/2 (1 - x/3 (1 - ...))) to `Terms` terms: relative error below
 // x^Terms / (Terms + 1)!, the same bound as the Psi series (x <= max(a, b)).
+// (Multiplying by 1/k, not dividing by k: divisions in a dependent chain cost more than the rest.)
+constexpr double kInverse[] = {0, 1, 1.0 / 2, 1.0 / 3, 1.0 / 4, 1.0 / 5, 1.0 / 6, 1.0 / 7, 1.0 / 8, 1.0 / 9, 1.0 / 10};
 template <int Terms>
 [[gnu::always_inline]] inline double one_minus_exp_series(double x) {
+  static_assert(Terms < static_cast<int>(std::size(kInverse)));
   double sum = 1;
 #pragma GCC unroll 16
-  for (int k = Terms; k >= 2; --k) sum = 1 - x / k * sum;
+  for (int k = Terms; k >= 2; --k) sum = 1 - x * kInverse[k] * sum;
   return x * sum;
 }
 
