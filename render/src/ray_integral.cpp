@@ -53,8 +53,8 @@ void gauss(const double (&nodes)[N], const double (&weights)[N], double lo, doub
 //   1 - Psi    = sum_k (-1)^(k+1) / k! * int u^k,
 //   Psi - zeta = sum_k (-1)^(k+1) / k! * int (f1^k - u^k),
 // and int u^k = sum_j C(k, j) a^(k-j) c^j / (k + j + 1), f1^k - int u^k the same with weights
-// (k + j) / (k + j + 1). Term k is below m^k / k!, so nine terms reach double precision at
-// m <= 0.05; no term cancels badly (|c| <= a / 2 or c >= 0), and no exponential is evaluated: the
+// (k + j) / (k + j + 1). Term k is below m^k / k!, so eight terms reach ~1e-13 relative at
+// m <= 0.05 (nine, the table's size, double precision); no term cancels badly (|c| <= a / 2 or c >= 0), and no exponential is evaluated: the
 // 4-point rule this replaces cost eight expm1 calls, and nearly every segment of a fine mesh is thin.
 constexpr double kSeries = 0.05;
 constexpr int kSeriesTerms = 9;
@@ -123,20 +123,19 @@ template <int Terms>
 PsiTerms thin_series(double a, double b, bool with_zeta, double* opacity = nullptr) {
   const double c = 0.5 * (b - a), f1 = 0.5 * (a + b);
   // Terms beyond k add less than 6 m^k / (k + 1)! relative: fewer suffice for thinner segments.
+  // Counts for that bound to stay near 1e-13 (the kernel test's worst case stays 2.2e-13): one
+  // branch serves nearly every segment of a fine mesh.
   const double m = std::max(a, b);
   PsiTerms out;
-  if (m <= 1e-4) {
+  if (m <= 1e-3) {
     out = thin_series_terms<4>(a, c);
     if (opacity) *opacity = one_minus_exp_series<4>(f1);
-  } else if (m <= 1e-3) {
-    out = thin_series_terms<5>(a, c);
-    if (opacity) *opacity = one_minus_exp_series<5>(f1);
   } else if (m <= 1e-2) {
-    out = thin_series_terms<7>(a, c);
-    if (opacity) *opacity = one_minus_exp_series<7>(f1);
+    out = thin_series_terms<6>(a, c);
+    if (opacity) *opacity = one_minus_exp_series<6>(f1);
   } else {
-    out = thin_series_terms<kSeriesTerms>(a, c);
-    if (opacity) *opacity = one_minus_exp_series<kSeriesTerms>(f1);
+    out = thin_series_terms<8>(a, c);
+    if (opacity) *opacity = one_minus_exp_series<8>(f1);
   }
   if (with_zeta) out.zeta = std::exp(-f1);
   return out;
