@@ -19,7 +19,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
-#include <future>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -434,7 +433,6 @@ int render_all(const Job& job, int rank, int ranks, std::vector<TileRecord>& rec
   double busy = 0;
   int tiles_done = 0;
   double render_seconds = 0, write_seconds = 0;
-  std::future<void> pending_write;  // the host's files of the previous view
   for (int v = 0; v < job.opt.views; ++v) {
     start = Clock::now();
     if (!parallel) {
@@ -446,24 +444,14 @@ int render_all(const Job& job, int rank, int ranks, std::vector<TileRecord>& rec
         write_seconds += seconds_since(start);
       }
     } else if (rank == 0) {
-      Image image = host_view(job, v, ranks, *renderer, records, busy);
+      const Image image = host_view(job, v, ranks, *renderer, records, busy);
       render_seconds += seconds_since(start);
       start = Clock::now();
-      if (pending_write.valid()) pending_write.get();  // the previous view's files (rethrows its error)
-      // The renderers wait for the host between views: write while they render the next one, when
-      // holding a second image costs little.
-      const bool overlap = v + 1 < job.opt.views && image.rgba.size() * sizeof(float) <= (std::size_t{64} << 20);
-      if (overlap) pending_write = std::async(std::launch::async, [&job, v, written = std::move(image)] { write_outputs(job, v, written); });
-      else write_outputs(job, v, image);
+      write_outputs(job, v, image);
       write_seconds += seconds_since(start);
     } else {
       worker_view(job, v, *renderer, busy, tiles_done);
     }
-  }
-  if (pending_write.valid()) {
-    start = Clock::now();
-    pending_write.get();
-    write_seconds += seconds_since(start);
   }
   phases["render"] = render_seconds;
   phases["write"] = write_seconds;

@@ -3,14 +3,14 @@
 // Projecting every face of every meta-cell overlapping a tile, once per tile, made the tile count
 // the cost (each face hashed and projected again for every tile its meta-cell touches). Instead a
 // worker keeps, within a byte budget: per meta-cell its distinct faces (deduplicated once, when it
-// is read), and per view its projected points, their pixel bounds and one union box per run of
+// is read), and per view its points' depths and pixel bounds and one union box per run of
 // kFaceBlock faces. A tile scans the runs whose box reaches it and takes their faces that reach it,
-// in order of nearest depth.
+// roughly in order of nearest depth.
 //
 // Faces that may lie on a meta-cell's seam (held by one tet of it, or by a zero-volume tet) go
 // into a registry keyed by global vertex ids, counting their holders over the
 // meta-cells read so far. A crossing on such a face asks the registry when it is composited: by
-// then every meta-cell holding the face has been read (its nearest depth lies in front of the
+// then every meta-cell holding the face has been read (the ray enters its box in front of the
 // crossing), so the answer is the one the tile's own meta-cells give. The seam face is projected
 // by its holder first in the view's front-to-back order, as a single tile's sweep would.
 #pragma once

@@ -8,9 +8,9 @@
 // That is a boundary face of the mesh (the gap behind it, a hole, concavity or the outside,
 // contributes nothing) or borders a meta-cell left unread because its scalar interval is invisible
 // (contributing nothing either); not the container's boundary flags alone, which know nothing of
-// unread meta-cells. Whether a face is shared is settled before its segments are composited: a
-// meta-cell holding the far side of a face has its nearest depth in front of the crossing, so the
-// sweep has read it. A crossing in front of the sweep depth is final once the next one is too, so
+// unread meta-cells. Whether a face is shared is settled before its segments are composited: the
+// ray enters the box of a meta-cell holding the far side of a face in front of the crossing, so
+// the sweep has read it. A crossing in front of the sweep depth is final once the next one is too, so
 // each pixel composites the pairs in front of where its ray enters the next meta-cell's box;
 // within a meta-cell faces are projected roughly in order of their nearest vertex, and a list
 // longer than 64 (or twice what the last forced pass had to keep) forces compositing up to the

@@ -212,7 +212,7 @@ struct RenderOptions {
   // false: read meta-cells even when their scalar interval maps to zero attenuation (to check that
   // leaving them out changes nothing).
   bool skip_invisible = true;
-  // A TileRenderer keeps read meta-cells (their faces, and per view their projected points)
+  // A TileRenderer keeps read meta-cells (their faces, and per view their points' depths and pixels)
   // up to about this many bytes, so tiles and views sharing a meta-cell read and project it once.
   std::size_t cache_bytes = std::size_t{80} << 20;
   // The segment kernel (exact: the closed forms and quadrature of src/ray_integral.cpp) and the
