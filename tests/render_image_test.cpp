@@ -1,6 +1,7 @@
 // The tile renderer against the reference ray caster on a small synthetic container.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -14,14 +15,14 @@ namespace fs = std::filesystem;
 
 namespace {
 
-fs::path container(const std::string& name, std::int64_t metacell_cells) {
+fs::path container(const std::string& name, std::int64_t metacell_cells, int grid = 12) {
   const fs::path dir = fs::path(METACELL_BINARY_DIR) / "render_image_test";
   fs::create_directories(dir);
   const fs::path out = dir / name;
   metacell::ConvertOptions options;
   options.fields = {"Radius"};
   metacell::ConversionReport report;
-  const metacell::TetMesh mesh = metacell::convert({"synthetic:12"}, options, report);
+  const metacell::TetMesh mesh = metacell::convert({"synthetic:" + std::to_string(grid)}, options, report);
   metacell::preprocess::Options pre;
   pre.metacell_cells = metacell_cells;
   metacell::format::WriteOptions write;
@@ -163,6 +164,39 @@ TEST_F(RenderImage, CameraInsideTheMeshAndOrthographic) {
   expect_finite(oimage);
   EXPECT_GT(mean_alpha(oimage), 0.1);
   expect_close(oimage, mr::render_reference(reader, 0, tf, oview), "orthographic vs reference");
+}
+
+// A meta-cell of more than 65,536 points keeps 32-bit local ids for its faces (the renderer's
+// compact 16-bit ones cannot name them): it renders what many small meta-cells of the same mesh
+// render, from outside and with the eye inside it (its tets read again for the eye's own tet).
+TEST_F(RenderImage, MetaCellWithMoreThan65536PointsRendersAsSmallOnes) {
+  metacell::format::ContainerReader one(container("synthetic42_one.hdf", 1 << 20, 42));
+  metacell::format::ContainerReader many(container("synthetic42_many.hdf", 20000, 42));
+  ASSERT_EQ(one.info().metacells, 1);
+  ASSERT_GT(one.table()[0].point_count, 65536);
+  ASSERT_GT(many.info().metacells, 10);
+  for (const auto& rec : many.table()) ASSERT_LE(rec.point_count, 65536);
+  const auto tf = metacell::testing::radius_test_tf();
+  mr::Camera inside;
+  inside.position = {0.1, -0.2, 0.05};
+  inside.focal_point = {1, 0.3, 0.2};
+  inside.view_up = {0, 0, 1};
+  inside.view_angle = 60;
+  for (const mr::Camera& camera : {mr::default_camera(one.info().bounds), inside}) {
+    const mr::View view(camera, 48, 40);
+    mr::RenderOptions o;
+    o.tiles_x = o.tiles_y = 3;
+    mr::TileStats one_stats, many_stats;
+    const mr::Image a = mr::render_tiles(one, 0, tf, view, o, one_stats);
+    const mr::Image b = mr::render_tiles(many, 0, tf, view, o, many_stats);
+    expect_finite(a);
+    EXPECT_GT(mean_alpha(a), 0.1);
+    const mr::ImageDifference d = mr::compare_images(a, b);
+    std::printf("one meta-cell of %lld points vs %lld small ones: max %.3g /255\n",
+                static_cast<long long>(one.table()[0].point_count), static_cast<long long>(many.info().metacells),
+                std::max({d.max_abs[0], d.max_abs[1], d.max_abs[2]}) * 255);
+    for (int c = 0; c < 3; ++c) EXPECT_LE(d.max_abs[c], 1e-5) << "channel " << c;
+  }
 }
 
 TEST_F(RenderImage, PngAndPfmRoundTrip) {
