@@ -50,6 +50,16 @@ void expect_finite(const mr::Image& image) {
   for (float v : image.rgba) ASSERT_TRUE(std::isfinite(v));
 }
 
+// Near the centre of the synthetic cube [-1, 1]^3, looking out through a wide angle.
+mr::Camera camera_inside_the_cube() {
+  mr::Camera inside;
+  inside.position = {0.1, -0.2, 0.05};
+  inside.focal_point = {1, 0.3, 0.2};
+  inside.view_up = {0, 0, 1};
+  inside.view_angle = 60;
+  return inside;
+}
+
 double mean_alpha(const mr::Image& image) {
   double sum = 0;
   for (std::size_t i = 3; i < image.rgba.size(); i += 4) sum += image.rgba[i];
@@ -142,11 +152,7 @@ TEST_F(RenderImage, OpaqueTilesTerminateEarly) {
 
 TEST_F(RenderImage, CameraInsideTheMeshAndOrthographic) {
   const auto tf = metacell::testing::radius_test_tf();
-  mr::Camera inside;
-  inside.position = {0.1, -0.2, 0.05};
-  inside.focal_point = {1, 0.3, 0.2};
-  inside.view_up = {0, 0, 1};
-  inside.view_angle = 60;
+  const mr::Camera inside = camera_inside_the_cube();
   const mr::View view(inside, 40, 40);
   mr::RenderOptions o;
   o.tiles_x = o.tiles_y = 3;
@@ -177,11 +183,7 @@ TEST_F(RenderImage, MetaCellWithMoreThan65536PointsRendersAsSmallOnes) {
   ASSERT_GT(many.info().metacells, 10);
   for (const auto& rec : many.table()) ASSERT_LE(rec.point_count, 65536);
   const auto tf = metacell::testing::radius_test_tf();
-  mr::Camera inside;
-  inside.position = {0.1, -0.2, 0.05};
-  inside.focal_point = {1, 0.3, 0.2};
-  inside.view_up = {0, 0, 1};
-  inside.view_angle = 60;
+  const mr::Camera inside = camera_inside_the_cube();
   for (const mr::Camera& camera : {mr::default_camera(one.info().bounds), inside}) {
     const mr::View view(camera, 48, 40);
     mr::RenderOptions o;
@@ -238,11 +240,7 @@ TEST_F(RenderImage, TetClippingMatchesReference) {
   mr::TileStats one_stats;
   EXPECT_EQ(mr::render_tiles(reader, 0, tf, view, one, one_stats).rgba, image.rgba);
 
-  mr::Camera inside;
-  inside.position = {0.1, -0.2, 0.05};
-  inside.focal_point = {1, 0.3, 0.2};
-  inside.view_up = {0, 0, 1};
-  inside.view_angle = 60;
+  const mr::Camera inside = camera_inside_the_cube();
   const mr::View iview(inside, 40, 40);
   mr::TileStats istats;
   const mr::Image iimage = mr::render_tiles(reader, 0, tf, iview, o, istats);
