@@ -129,9 +129,8 @@ class FaceBuffer {
   // sweep depth (the next event's nearest box corner) is far more cautious: B2's meta-cells span
   // most of the depth range, so lists held hundreds of crossings waiting for it.
   void set_fronts(const SweepScene& scene, const std::vector<SweepEvent>& events) {
-    events_ = events.size();
-    fronts_.assign((events_ + 1) * pixels_, std::numeric_limits<float>::infinity());
-    for (std::size_t k = events_; k-- > 0;) {
+    fronts_.assign((events.size() + 1) * pixels_, std::numeric_limits<float>::infinity());
+    for (std::size_t k = events.size(); k-- > 0;) {
       const format::Bounds& b = scene.bounds(events[k].id);
       float* row = &fronts_[k * pixels_];
       const float* next = row + pixels_;
@@ -376,8 +375,7 @@ class FaceBuffer {
   std::vector<std::size_t> overflowing_;
   std::vector<std::uint32_t> faces_;
   std::vector<double> later_near_;
-  std::size_t events_ = 0;
-  std::vector<float> fronts_;  // (events_ + 1) rows of pixels_, see set_fronts
+  std::vector<float> fronts_;  // one row of pixels_ per event and one past the last, see set_fronts
   ZeroOpacity zero_;
 };
 
