@@ -70,11 +70,14 @@ PointPixels point_pixels(const Vec3& q, const TileGrid& g) {
   return {std::min({a.x0, b.x0, c.x0}), std::min({a.y0, b.y0, c.y0}), std::max({a.x1, b.x1, c.x1}),
           std::max({a.y1, b.y1, c.y1}), a.eye || b.eye || c.eye};
 }
+
+// Whether a pixel box reaches the tile. An empty box (no pixel centre between the points) reaches none.
 bool box_reaches(const PointPixels& p, const Tile& t) {
   if (p.eye) return true;
   return p.x0 <= p.x1 && p.y0 <= p.y1 && p.x0 < t.x1 && p.x1 >= t.x0 && p.y0 < t.y1 && p.y1 >= t.y0;
 }
 
+// The nearest depth of a face's vertices in the current view.
 double face_near(const SweepMetaCell& m, std::size_t face) {
   const std::array<std::uint32_t, 4> v = m.face_vertices[face];
   return std::min({m.depth[v[0]], m.depth[v[1]], m.depth[v[2]]});
