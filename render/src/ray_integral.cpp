@@ -54,10 +54,11 @@ void gauss(const double (&nodes)[N], const double (&weights)[N], double lo, doub
 //   Psi - zeta = sum_k (-1)^(k+1) / k! * int (f1^k - u^k),
 // and int u^k = sum_j C(k, j) a^(k-j) c^j / (k + j + 1), f1^k - int u^k the same with weights
 // (k + j) / (k + j + 1). Term k is below m^k / k!, so eight terms reach ~1e-13 relative at
-// m <= 0.05 (nine, the table's size, double precision); no term cancels badly (|c| <= a / 2 or c >= 0), and no exponential is evaluated: the
-// 4-point rule this replaces cost eight expm1 calls, and nearly every segment of a fine mesh is thin.
+// m <= 0.05; no term cancels badly (|c| <= a / 2 or c >= 0), and no exponential is evaluated:
+// the 4-point rule this replaces cost eight expm1 calls, and nearly every segment of a fine mesh
+// is thin.
 constexpr double kSeries = 0.05;
-constexpr int kSeriesTerms = 9;
+constexpr int kSeriesTerms = 8;  // the most thin_series uses
 
 struct SeriesWeights {
   double inside[kSeriesTerms + 1][kSeriesTerms + 1]{};  // for 1 - Psi
@@ -134,8 +135,8 @@ PsiTerms thin_series(double a, double b, bool with_zeta, double* opacity = nullp
     out = thin_series_terms<6>(a, c);
     if (opacity) *opacity = one_minus_exp_series<6>(f1);
   } else {
-    out = thin_series_terms<8>(a, c);
-    if (opacity) *opacity = one_minus_exp_series<8>(f1);
+    out = thin_series_terms<kSeriesTerms>(a, c);
+    if (opacity) *opacity = one_minus_exp_series<kSeriesTerms>(f1);
   }
   if (with_zeta) out.zeta = std::exp(-f1);
   return out;
