@@ -10,6 +10,7 @@
 
 #include "metacell/preprocess.hpp"
 #include "metacell/render.hpp"
+#include "test_files.hpp"
 
 namespace fs = std::filesystem;
 namespace mr = metacell::render;
@@ -18,7 +19,7 @@ namespace {
 
 const fs::path kBin = METACELL_BINARY_DIR;
 // One folder per test process: ctest runs the cases of this program in parallel.
-const fs::path kDir = kBin / ("render_driver_test-" + std::to_string(::getpid()));
+const fs::path kDir = metacell::testing::scratch_dir("render_driver_test-" + std::to_string(::getpid()));
 
 std::string slurp(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -61,6 +62,10 @@ class RenderDriver : public ::testing::Test {
     metacell::format::WriteOptions write;
     write.overwrite = true;
     metacell::preprocess::write_container(mesh, kDir / "synthetic10.hdf", pre, write, {});
+  }
+  // Kept when a case failed, to look at.
+  static void TearDownTestSuite() {
+    if (!::testing::UnitTest::GetInstance()->failed_test_count()) fs::remove_all(kDir);
   }
   static std::string base() {
     return render_cmd() + " " + (kDir / "synthetic10.hdf").string() + " --field Wave --tf cool-warm-ramp --size 48x40 --tiles 4x3";
@@ -152,6 +157,10 @@ TEST_F(RenderDriver, BadTransferFunctionIsReported) {
   const CommandResult size = run(cmd + " --size 0x5 --tf grayscale-ramp");
   EXPECT_EQ(size.code, 2);
   EXPECT_NE(size.err.find("--size"), std::string::npos) << size.err;
+  const CommandResult scratch = run(cmd + " --tf grayscale-ramp --scratch-dir " + (kDir / "no-such-dir").string());
+  EXPECT_EQ(scratch.code, 2);
+  EXPECT_NE(scratch.err.find("--scratch-dir " + (kDir / "no-such-dir").string() + ": not a directory"), std::string::npos)
+      << scratch.err;
   EXPECT_FALSE(fs::exists(kDir / "never.png"));
 }
 

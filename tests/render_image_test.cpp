@@ -172,6 +172,66 @@ TEST_F(RenderImage, CameraInsideTheMeshAndOrthographic) {
   expect_close(oimage, mr::render_reference(reader, 0, tf, oview), "orthographic vs reference");
 }
 
+// A cache too small for one tile's meta-cells evicts them again and again: those it evicted come
+// back from the scratch file, as built, and the images (several views, one from inside the mesh,
+// whose tets are read again) are those of a cache holding everything. A scratch limit smaller
+// than the meta-cells spills some and builds the others again.
+TEST_F(RenderImage, SpilledMetaCellsRenderAsKeptOnes) {
+  const auto tf = metacell::testing::radius_test_tf();
+  const mr::Camera base = mr::default_camera(reader.info().bounds);
+  const std::vector<mr::View> views = {mr::View(base, 48, 40), mr::View(mr::orbit(base, 120, 20, 1.3), 48, 40),
+                                       mr::View(camera_inside_the_cube(), 40, 40)};
+  const auto render = [&](std::size_t cache_bytes, std::uint64_t spill_bytes, mr::TileStats& stats) {
+    mr::RenderOptions o;
+    o.tiles_x = o.tiles_y = 4;
+    o.cache_bytes = cache_bytes;
+    o.spill_bytes = spill_bytes;
+    mr::TileRenderer renderer(reader, 0, tf, o);
+    std::vector<float> pixels;
+    for (const mr::View& view : views) {
+      mr::Image image{view.width(), view.height(), {}};
+      image.rgba.assign(4 * static_cast<std::size_t>(view.width()) * static_cast<std::size_t>(view.height()), 0.0f);
+      renderer.set_view(view);
+      for (std::size_t t = 0; t < renderer.tile_count(); ++t) renderer.render(t, image, stats);
+      pixels.insert(pixels.end(), image.rgba.begin(), image.rgba.end());
+    }
+    return pixels;
+  };
+  mr::TileStats all_kept, spilled, rebuilt, some;
+  const std::vector<float> expected = render(std::size_t{1} << 30, 0, all_kept);
+  EXPECT_EQ(all_kept.metacells_loaded, reader.info().metacells);
+  EXPECT_EQ(render(1, std::uint64_t{1} << 30, spilled), expected);
+  EXPECT_EQ(spilled.metacells_loaded, reader.info().metacells);  // each read from the container once
+  EXPECT_GT(spilled.metacells_restored, 2 * reader.info().metacells);
+  EXPECT_EQ(spilled.metacells_read, all_kept.metacells_read);
+  EXPECT_EQ(render(1, 0, rebuilt), expected);
+  EXPECT_EQ(rebuilt.metacells_restored, 0);
+  EXPECT_EQ(rebuilt.metacells_loaded, spilled.metacells_loaded + spilled.metacells_restored);
+  EXPECT_EQ(render(1, 60000, some), expected);
+  EXPECT_GT(some.metacells_restored, 0);
+  EXPECT_GT(some.metacells_loaded, spilled.metacells_loaded);
+  std::printf("meta-cells read %lld: kept %lld loads; spilled %lld loads + %lld restored (%lld bytes); "
+              "rebuilt %lld loads; 60000-byte scratch %lld loads + %lld restored\n",
+              static_cast<long long>(all_kept.metacells_read), static_cast<long long>(all_kept.metacells_loaded),
+              static_cast<long long>(spilled.metacells_loaded), static_cast<long long>(spilled.metacells_restored),
+              static_cast<long long>(spilled.bytes_restored), static_cast<long long>(rebuilt.metacells_loaded),
+              static_cast<long long>(some.metacells_loaded), static_cast<long long>(some.metacells_restored));
+}
+
+// The scratch directory must exist; one where no file can be made only turns spilling off.
+TEST_F(RenderImage, UnusableScratchDirectoryOnlyTurnsSpillingOff) {
+  const auto tf = metacell::testing::radius_test_tf();
+  mr::RenderOptions o;
+  o.tiles_x = o.tiles_y = 4;
+  o.cache_bytes = 1;
+  o.spill_dir = "/proc";  // no regular file can be made there
+  mr::TileStats stats, kept_stats;
+  const mr::Image image = mr::render_tiles(reader, 0, tf, default_view(40, 40), o, stats);
+  EXPECT_EQ(stats.metacells_restored, 0);
+  o.cache_bytes = std::size_t{1} << 30;
+  EXPECT_EQ(image.rgba, mr::render_tiles(reader, 0, tf, default_view(40, 40), o, kept_stats).rgba);
+}
+
 // A meta-cell of more than 65,536 points keeps 32-bit local ids for its faces (the renderer's
 // compact 16-bit ones cannot name them): it renders what many small meta-cells of the same mesh
 // render, from outside and with the eye inside it (its tets read again for the eye's own tet).

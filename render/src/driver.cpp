@@ -35,7 +35,7 @@ double seconds_since(Clock::time_point start) { return std::chrono::duration<dou
 
 constexpr int kExitError = 1, kExitBadInput = 2, kExitOutputExists = 3;
 constexpr int kTagRequest = 1, kTagAssign = 2, kTagWorkerSummary = 3;
-constexpr int kHeader = 13;  // doubles before the pixels in a tile result
+constexpr int kHeader = 15;  // doubles before the pixels in a tile result
 
 struct Options {
   std::string input, output, field, tf = "grayscale-ramp", size = "512x512", tiles = "auto", camera_file;
@@ -44,7 +44,8 @@ struct Options {
   int preint_size = 256;
   std::string test_fault;  // tests only: "kill" or "throw" in worker rank 1 after its first tile
   double azimuth = 0, elevation = 0, zoom = 1, cutoff = 0.999, opacity_scale = 1;
-  int views = 1, cache_mb = 80;
+  int views = 1, cache_mb = 80, scratch_mb = 4096;
+  std::string scratch_dir;
   bool ortho = false, reference = false, force = false, alpha = false, tet_clip = false, read_invisible = false;
 };
 
@@ -108,6 +109,10 @@ Job prepare_job(const Options& opt, const format::ContainerReader& reader) {
   job.render.face_sweep = !opt.tet_clip;
   job.render.skip_invisible = !opt.read_invisible;
   job.render.cache_bytes = static_cast<std::size_t>(opt.cache_mb) << 20;
+  job.render.spill_bytes = static_cast<std::uint64_t>(opt.scratch_mb) << 20;
+  job.render.spill_dir = opt.scratch_dir;
+  if (!opt.scratch_dir.empty() && !std::filesystem::is_directory(opt.scratch_dir))
+    throw RenderError("--scratch-dir " + opt.scratch_dir + ": not a directory");
   job.render.kernel = parse_kernel(opt.kernel);
   if (opt.preint_size < 2 || opt.preint_size > PreintegrationTable::kMaxSize)
     throw RenderError("--preint-size: expected 2.." + std::to_string(PreintegrationTable::kMaxSize));
@@ -143,7 +148,8 @@ struct TileRecord {
 std::vector<double> pack_stats(int view, int tile, const TileStats& s, double seconds) {
   return {double(view), double(tile), double(s.metacells_overlapping), double(s.metacells_invisible),
           double(s.metacells_read), double(s.bytes_read), double(s.fragments), double(s.compositing_passes),
-          s.seconds_read, s.seconds_project, s.seconds_composite, seconds, double(s.metacells_loaded)};
+          s.seconds_read, s.seconds_project, s.seconds_composite, seconds, double(s.metacells_loaded),
+          double(s.metacells_restored), double(s.bytes_restored)};
 }
 
 TileRecord unpack_stats(const double* h, int worker, const std::vector<Tile>& tiles) {
@@ -163,6 +169,8 @@ TileRecord unpack_stats(const double* h, int worker, const std::vector<Tile>& ti
   r.stats.seconds_composite = h[10];
   r.seconds = h[11];
   r.stats.metacells_loaded = std::int64_t(h[12]);
+  r.stats.metacells_restored = std::int64_t(h[13]);
+  r.stats.bytes_restored = std::int64_t(h[14]);
   return r;
 }
 
@@ -347,14 +355,16 @@ void write_stats(const Job& job, const std::vector<TileRecord>& records, const n
                      {"metacells_overlapping", r.stats.metacells_overlapping},
                      {"metacells_invisible", r.stats.metacells_invisible},
                      {"metacells_read", r.stats.metacells_read}, {"metacells_loaded", r.stats.metacells_loaded},
-                     {"bytes_read", r.stats.bytes_read},
+                     {"bytes_read", r.stats.bytes_read}, {"metacells_restored", r.stats.metacells_restored},
+                     {"bytes_restored", r.stats.bytes_restored},
                      {"fragments", r.stats.fragments}, {"compositing_passes", r.stats.compositing_passes},
                      {"seconds", r.seconds}, {"seconds_read", r.stats.seconds_read},
                      {"seconds_project", r.stats.seconds_project}, {"seconds_composite", r.stats.seconds_composite}});
   }
   j["totals"] = {{"metacells_read", total.metacells_read}, {"metacells_loaded", total.metacells_loaded},
                  {"metacells_invisible", total.metacells_invisible},
-                 {"bytes_read", total.bytes_read}, {"fragments", total.fragments},
+                 {"bytes_read", total.bytes_read}, {"metacells_restored", total.metacells_restored},
+                 {"bytes_restored", total.bytes_restored}, {"fragments", total.fragments},
                  {"compositing_passes", total.compositing_passes}, {"seconds_read", total.seconds_read},
                  {"seconds_project", total.seconds_project}, {"seconds_composite", total.seconds_composite}};
   j["per_tile"] = tiles;
@@ -390,6 +400,11 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--cache-mb", o.cache_mb,
                  "per worker, keep read meta-cells (faces, per-view projection) up to this many MiB (default 80: a B2 renderer stays under 256 MB over six views)")
       ->check(CLI::Range(1, 1 << 20));
+  app.add_option("--scratch-mb", o.scratch_mb,
+                 "per worker, keep meta-cells the cache evicts, built, in an unlinked scratch file of at most this "
+                 "many MiB and read them back from there (default 4096; 0 = read and build them again)")
+      ->check(CLI::Range(0, 1 << 30));
+  app.add_option("--scratch-dir", o.scratch_dir, "directory of the scratch file (default: TMPDIR or /tmp)");
   app.add_option("--views", o.views, "render K views, 60 degrees apart in azimuth");
   app.add_option("--background", o.background, "R,G,B in 0..1 (or 0..255)");
   app.add_option("--float", o.float_output, "also write linear RGB floats (PFM)");

@@ -416,8 +416,11 @@ ProjectedBox project_box(const format::Bounds& b, const View& view) {
 SweepScene::SweepScene(format::ContainerReader& reader, std::size_t field, const TransferFunction& tf,
                        const RenderOptions& options)
     : reader_(reader), field_(field), tf_(tf), options_(options),
-      integrator_(tf, options.kernel, options.preint_size), zero_(tf) {
+      integrator_(tf, options.kernel, options.preint_size), zero_(tf),
+      spill_(options.spill_dir.empty() ? std::filesystem::temp_directory_path() : std::filesystem::path(options.spill_dir),
+             options.spill_bytes) {
   const auto& table = reader.table();
+  spilled_.resize(table.size());
   visible_.assign(table.size(), 0);
   registered_.assign(table.size(), 0);
   seam_memo_.resize(table.size());
@@ -466,7 +469,7 @@ std::vector<SweepEvent> SweepScene::candidates(const Tile& tile, TileStats& stat
   return out;
 }
 
-void SweepScene::evict_to_fit(std::size_t tile) {
+void SweepScene::evict_to_fit(std::size_t tile, TileStats& stats) {
   // Tiles arrive in a spatially coherent order, so the meta-cell farthest from the current tile is
   // the one least likely to be needed soon. Among those the tile overlaps (a tile's meta-cells can
   // outnumber what fits), the most recently used goes first: under a cyclic pass over more items
@@ -483,6 +486,11 @@ void SweepScene::evict_to_fit(std::size_t tile) {
       }
     }
     kept_bytes_ -= (*victim)->bytes();
+    if (!spilled_[static_cast<std::size_t>((*victim)->id)].where && spill_.usable()) {
+      const auto start = Clock::now();
+      spill(**victim);
+      stats.seconds_read += seconds_since(start);
+    }
     where_.erase((*victim)->id);
     kept_.erase(victim);
   }
@@ -491,7 +499,11 @@ void SweepScene::evict_to_fit(std::size_t tile) {
 const SweepMetaCell& SweepScene::get(std::int64_t id, std::size_t tile, TileStats& stats) {
   ++stats.metacells_read;
   auto found = where_.find(id);
-  if (found == where_.end()) {
+  if (found == where_.end() && spilled_[static_cast<std::size_t>(id)].where) {
+    kept_.push_front(restore(id, stats));
+    found = where_.emplace(id, kept_.begin()).first;
+    kept_bytes_ += kept_.front()->bytes();
+  } else if (found == where_.end()) {
     auto m = std::make_unique<SweepMetaCell>();
     m->id = id;
     const auto start = Clock::now();
@@ -523,8 +535,49 @@ const SweepMetaCell& SweepScene::get(std::int64_t id, std::size_t tile, TileStat
   }
   kept_bytes_ += m.bytes();
   stats.seconds_project += seconds_since(start);
-  evict_to_fit(tile);  // never the front: the meta-cell handed out
+  evict_to_fit(tile, stats);  // never the front: the meta-cell handed out
   return *kept_.front();
+}
+
+namespace {
+
+// The arrays a built meta-cell keeps across views, in the order spill writes and restore reads.
+std::vector<SpillPart> kept_arrays(SweepMetaCell& m) {
+  return {spill_part(m.cell.points), spill_part(m.cell.fields[0]), m.face_vertices.storage(), spill_part(m.face_flags),
+          spill_part(m.block_seam_mask), spill_part(m.block_seam_start), spill_part(m.seam_ids)};
+}
+
+}  // namespace
+
+void SweepScene::spill(SweepMetaCell& m) {
+  Spilled& s = spilled_[static_cast<std::size_t>(m.id)];
+  s.where = spill_.write(kept_arrays(m));
+  if (!s.where) return;
+  s.points = m.cell.points.size();
+  s.faces = m.face_count();
+  s.blocks = m.block_seam_mask.size();
+  s.seams = m.seam_ids.size();
+  s.wide = m.face_vertices.wide();
+  release(seam_memo_[static_cast<std::size_t>(m.id)]);  // it comes back from the file from now on
+}
+
+std::unique_ptr<SweepMetaCell> SweepScene::restore(std::int64_t id, TileStats& stats) {
+  const auto start = Clock::now();
+  const Spilled& s = spilled_[static_cast<std::size_t>(id)];
+  auto m = std::make_unique<SweepMetaCell>();
+  m->id = id;
+  m->cell.points.resize(s.points);
+  m->cell.fields.assign(1, std::vector<double>(s.points));
+  m->face_vertices.resize_storage(s.wide, s.faces);
+  m->face_flags.resize(s.faces);
+  m->block_seam_mask.resize(s.blocks);
+  m->block_seam_start.resize(s.blocks);
+  m->seam_ids.resize(s.seams);
+  spill_.read(*s.where, kept_arrays(*m));
+  ++stats.metacells_restored;
+  stats.bytes_restored += static_cast<std::int64_t>(s.where->bytes);
+  stats.seconds_read += seconds_since(start);
+  return m;
 }
 
 }  // namespace metacell::render::detail

@@ -25,6 +25,7 @@
 #include <algorithm>
 #include <vector>
 
+#include "spill_file.hpp"
 #include "tet_geometry.hpp"
 
 namespace metacell::render::detail {
@@ -143,6 +144,13 @@ class FaceVertices {
     wide_ids_.shrink_to_fit();
   }
   std::size_t bytes() const { return narrow_.capacity() * sizeof(std::uint16_t) + wide_ids_.capacity() * sizeof(std::uint32_t); }
+  bool wide() const { return wide_; }
+  // The ids' storage as bytes; resize_storage first when filling it (restoring a spilled meta-cell).
+  SpillPart storage() { return wide_ ? spill_part(wide_ids_) : spill_part(narrow_); }
+  void resize_storage(bool wide, std::size_t faces) {
+    wide_ = wide;
+    (wide ? wide_ids_.resize(4 * faces) : narrow_.resize(4 * faces));
+  }
 
  private:
   bool wide_ = false;
@@ -242,7 +250,15 @@ class SweepScene {
   std::size_t field() const { return field_; }
 
  private:
-  void evict_to_fit(std::size_t tile);
+  void evict_to_fit(std::size_t tile, TileStats& stats);
+  // Built meta-cells evicted from the cache go to the scratch file once and come back from it.
+  void spill(SweepMetaCell& m);
+  std::unique_ptr<SweepMetaCell> restore(std::int64_t id, TileStats& stats);
+  struct Spilled {
+    std::optional<SpillFile::Record> where;
+    std::size_t points = 0, faces = 0, blocks = 0, seams = 0;
+    bool wide = false;
+  };
 
   format::ContainerReader& reader_;
   std::size_t field_;
@@ -262,6 +278,8 @@ class SweepScene {
   std::list<std::unique_ptr<SweepMetaCell>> kept_;  // most recently used first
   std::unordered_map<std::int64_t, std::list<std::unique_ptr<SweepMetaCell>>::iterator> where_;
   std::size_t kept_bytes_ = 0;
+  SpillFile spill_;
+  std::vector<Spilled> spilled_;  // per meta-cell
 };
 
 // The face sweep of one tile over the scene (src/zsweep_faces.cpp).

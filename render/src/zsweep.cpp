@@ -140,6 +140,8 @@ void TileStats::add(const TileStats& o) {
   metacells_read += o.metacells_read;
   metacells_loaded += o.metacells_loaded;
   bytes_read += o.bytes_read;
+  metacells_restored += o.metacells_restored;
+  bytes_restored += o.bytes_restored;
   fragments += o.fragments;
   compositing_passes += o.compositing_passes;
   terminated_early = terminated_early || o.terminated_early;

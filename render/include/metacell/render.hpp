@@ -215,6 +215,11 @@ struct RenderOptions {
   // A TileRenderer keeps read meta-cells (their faces, and per view their points' depths and pixels)
   // up to about this many bytes, so tiles and views sharing a meta-cell read and project it once.
   std::size_t cache_bytes = std::size_t{80} << 20;
+  // Meta-cells the cache evicts are kept, built, in an unlinked scratch file of at most this many
+  // bytes in spill_dir (empty: the system's temporary directory) and read back from there instead
+  // of being read and built again; 0 turns this off.
+  std::uint64_t spill_bytes = std::uint64_t{4} << 30;
+  std::string spill_dir;
   // The segment kernel (exact: the closed forms and quadrature of src/ray_integral.cpp) and the
   // pre-integration table's samples per scalar axis.
   IntegrationKernel kernel = IntegrationKernel::exact;
@@ -232,6 +237,8 @@ struct TileStats {
   std::int64_t metacells_read = 0;    // swept by the tile (from the file or kept from before)
   std::int64_t metacells_loaded = 0;  // of those, read from the file for this tile
   std::int64_t bytes_read = 0;        // from the file
+  std::int64_t metacells_restored = 0;  // of those read, taken back from the scratch file (built)
+  std::int64_t bytes_restored = 0;      // from the scratch file
   std::int64_t fragments = 0;  // ray segments through tets
   std::int64_t compositing_passes = 0;
   bool terminated_early = false;
