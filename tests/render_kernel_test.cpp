@@ -64,9 +64,10 @@ std::filesystem::path scratch(const std::string& name) {
 }  // namespace
 
 TEST(RenderKernel, PsiTermsMatchBruteForceOverGrid) {
-  // 0.03 / 0.05 / 0.0501: either side of the thin-segment series' limit; 1e-4, 1e-3, 1e-2 and just
-  // above: where the series changes its term count.
-  const std::vector<double> values{0, 1e-9, 1e-6, 1e-4, 1.01e-4, 1e-3, 1.01e-3, 1e-2, 0.0101, 0.03, 0.05, 0.0501, 0.1, 0.5, 1, 2, 5, 7.99, 8.01, 20, 100, 1e3, 1e4};
+  // 0.03 / 0.05 / 0.0501: either side of the thin-segment series' limit; 1.5e-3, 7.5e-3, 2.5e-2 and
+  // just above: where the series changes its term count.
+  const std::vector<double> values{0,      1e-9,    1e-6, 1e-4,  1e-3,   1.5e-3, 1.515e-3, 7.5e-3, 7.575e-3, 0.025, 0.02525, 0.03,
+                                   0.05,   0.0501,  0.1,  0.5,   1,      2,    5,       7.99, 8.01,   20,    100,     1e3, 1e4};
   std::vector<std::pair<double, double>> pairs;
   for (double a : values)
     for (double b : values) pairs.emplace_back(a, b);
@@ -172,6 +173,62 @@ TEST(RenderKernel, SplitsAtControlPoints) {
     EXPECT_NEAR(mr::integrate_segment(tf, 0, 0.25, length).alpha, -std::expm1(-0.5 * length), 1e-14);
     EXPECT_EQ(mr::integrate_segment(tf, 1.5, 3, length).alpha, 0.0);
   }
+}
+
+// A transfer function of many control points (the kernel finds a segment's piece through bins
+// over the scalar range, then steps): segments across many pieces, from control points exactly,
+// reversed and beyond both ends agree with the emission-absorption integral stepped finely in
+// long double (colour and opacity looked up in the tables at every step).
+TEST(RenderKernel, ManyControlPointsMatchSteppedIntegral) {
+  mr::TransferFunction tf;
+  std::uint64_t state = 12345;
+  const auto uniform = [&] {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<double>(state >> 11) / 9007199254740992.0;
+  };
+  double x = -3;
+  for (int k = 0; k < 41; ++k) {
+    x += 0.01 + 0.2 * uniform();
+    tf.opacity_x.push_back(x);
+    tf.opacity.push_back(k % 7 == 3 ? 0.0 : 2 * uniform());
+    if (k % 3 == 0) {
+      tf.color_x.push_back(x + 0.005);
+      tf.color.push_back({uniform(), uniform(), uniform()});
+    }
+  }
+  const mr::ExactKernel kernel(tf);
+  const double lo = tf.opacity_x.front(), hi = tf.opacity_x.back();
+  std::vector<std::array<double, 3>> segments;  // s_front, s_back, length
+  for (int i = 0; i < 60; ++i) segments.push_back({lo - 0.5 + (hi - lo + 1) * uniform(), lo - 0.5 + (hi - lo + 1) * uniform(), 0.05 + uniform()});
+  for (std::size_t k = 0; k + 3 < tf.opacity_x.size(); k += 5) {
+    segments.push_back({tf.opacity_x[k], tf.opacity_x[k + 3], 0.7});   // from a control point to another
+    segments.push_back({tf.color_x[k / 3], tf.opacity_x[k + 1], 0.3});  // colour point to opacity point
+    segments.push_back({tf.opacity_x[k + 2], tf.opacity_x[k + 2], 0.4});  // constant at a control point
+  }
+  segments.push_back({lo - 2, lo - 1, 1.0});
+  segments.push_back({hi + 3, hi + 1, 1.0});
+  double worst = 0;
+  for (const auto& [s0, s1, length] : segments) {
+    // Front to back: C += T tau c dz, T *= exp(-tau dz), at the midpoints of fine steps.
+    constexpr int kSteps = 200000;
+    LD transparency = 1, color = 0;
+    const LD dz = static_cast<LD>(length) / kSteps;
+    for (int j = 0; j < kSteps; ++j) {
+      const double s = s0 + (s1 - s0) * (j + 0.5) / kSteps;
+      const LD tau = tf.opacity_at(s);
+      color += transparency * tau * tf.color_at(s)[1] * dz * (1 - tau * dz / 2);
+      transparency *= std::exp(-tau * dz);
+    }
+    const mr::Segment got = kernel(s0, s1, length);
+    EXPECT_EQ(got.alpha, mr::integrate_segment(tf, s0, s1, length).alpha);
+    const double e_alpha = std::abs(got.alpha - static_cast<double>(1 - transparency));
+    const double e_color = std::abs(got.color[1] - static_cast<double>(color));
+    worst = std::max({worst, e_alpha, e_color});
+    EXPECT_LT(e_alpha, 1e-8) << s0 << " -> " << s1 << " over " << length;
+    EXPECT_LT(e_color, 1e-8) << s0 << " -> " << s1 << " over " << length;
+  }
+  std::printf("%zu segments over %zu control points: worst abs error %.3g against the stepped integral\n", segments.size(),
+              tf.breakpoints().size(), worst);
 }
 
 TEST(RenderTransferFunction, LoadsBenchPreset) {

@@ -174,6 +174,7 @@ const char* kernel_name(IntegrationKernel kernel) {
 SegmentIntegrator::SegmentIntegrator(const TransferFunction& tf, IntegrationKernel kernel, int preint_size)
     : tf_(&tf), kernel_(kernel) {
   if (kernel == IntegrationKernel::preintegrated) table_ = std::make_shared<const PreintegrationTable>(tf, preint_size);
+  if (kernel == IntegrationKernel::exact) exact_ = std::make_shared<const ExactKernel>(tf);
 }
 
 }  // namespace metacell::render

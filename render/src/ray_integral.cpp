@@ -50,19 +50,17 @@ void gauss(const double (&nodes)[N], const double (&weights)[N], double lo, doub
 }
 
 // Thin segments (max(a, b) <= kSeries): with u(t) = a t + c t^2, c = (b - a) / 2, u(1) = f1,
-//   1 - Psi    = sum_k (-1)^(k+1) / k! * int u^k,
-//   Psi - zeta = sum_k (-1)^(k+1) / k! * int (f1^k - u^k),
-// and int u^k = sum_j C(k, j) a^(k-j) c^j / (k + j + 1), f1^k - int u^k the same with weights
-// (k + j) / (k + j + 1). Term k is below m^k / k!, so eight terms reach ~1e-13 relative at
-// m <= 0.05; no term cancels badly (|c| <= a / 2 or c >= 0), and no exponential is evaluated:
-// the 4-point rule this replaces cost eight expm1 calls, and nearly every segment of a fine mesh
-// is thin.
+//   1 - Psi = sum_k (-1)^(k+1) / k! * int u^k,  int u^k = sum_j C(k, j) a^(k-j) c^j / (k + j + 1).
+// Term k is below m^k / k!, so seven terms reach ~1e-13 relative at m <= 0.05, and no term
+// cancels badly (|c| <= a / 2 or c >= 0). Psi - zeta = (1 - zeta) - (1 - Psi) then: both are
+// O(m) and the first is at most ~3 times the difference (c lies in [-a/2, b/2]), so that loses
+// under two bits where forming either from Psi itself would lose all. No exponential is
+// evaluated: nearly every segment of a fine mesh is thin.
 constexpr double kSeries = 0.05;
-constexpr int kSeriesTerms = 8;  // the most thin_series uses
+constexpr int kSeriesTerms = 7;  // the most thin_series uses
 
 struct SeriesWeights {
   double inside[kSeriesTerms + 1][kSeriesTerms + 1]{};  // for 1 - Psi
-  double edge[kSeriesTerms + 1][kSeriesTerms + 1]{};    // for Psi - zeta
   constexpr SeriesWeights() {
     double factorial = 1;
     for (int k = 1; k <= kSeriesTerms; ++k) {
@@ -71,7 +69,6 @@ struct SeriesWeights {
       double binomial = 1;  // C(k, j)
       for (int j = 0; j <= k; ++j) {
         inside[k][j] = sign * binomial / ((k + j + 1) * factorial);
-        edge[k][j] = sign * binomial * (k + j) / ((k + j + 1) * factorial);
         binomial = binomial * (k - j) / (j + 1);
       }
     }
@@ -83,7 +80,7 @@ constexpr SeriesWeights kWeightsSeries{};
 // independent of the others, where nested Horner loops chain ~20 dependent multiply-adds. The term
 // count is a template argument so that the loops unroll: this is the kernel's hot path.
 template <int Terms>
-[[gnu::always_inline]] inline PsiTerms thin_series_terms(double a, double c) {
+[[gnu::always_inline]] inline double one_minus_psi_series(double a, double c) {
   double pa[Terms + 1], pc[Terms + 1];
   pa[0] = pc[0] = 1;
 #pragma GCC unroll 16
@@ -91,19 +88,15 @@ template <int Terms>
     pa[k] = pa[k - 1] * a;
     pc[k] = pc[k - 1] * c;
   }
-  double one_minus_psi = 0, psi_minus_zeta = 0;
+  double one_minus_psi = 0;
 #pragma GCC unroll 16
   for (int j = 0; j <= Terms; ++j) {
-    double inside = 0, edge = 0;
+    double inside = 0;
 #pragma GCC unroll 16
-    for (int k = j > 1 ? j : 1; k <= Terms; ++k) {
-      inside += kWeightsSeries.inside[k][j] * pa[k - j];
-      edge += kWeightsSeries.edge[k][j] * pa[k - j];
-    }
+    for (int k = j > 1 ? j : 1; k <= Terms; ++k) inside += kWeightsSeries.inside[k][j] * pa[k - j];
     one_minus_psi += inside * pc[j];
-    psi_minus_zeta += edge * pc[j];
   }
-  return {one_minus_psi, psi_minus_zeta, 1.0};
+  return one_minus_psi;
 }
 
 // 1 - exp(-x) = x (1 - x/2 (1 - x/3 (1 - ...))) to `Terms` terms: relative error below
@@ -119,25 +112,28 @@ template <int Terms>
   return x * sum;
 }
 
+template <int Terms>
+[[gnu::always_inline]] inline PsiTerms thin_series_terms(double a, double c, double f1, double& one_minus_zeta) {
+  const double one_minus_psi = one_minus_psi_series<Terms>(a, c);
+  one_minus_zeta = one_minus_exp_series<Terms>(f1);
+  return {one_minus_psi, one_minus_zeta - one_minus_psi, 1.0};
+}
+
 // `with_zeta` false: zeta is left at 1 and 1 - zeta is returned in `opacity` (integrate_linear
 // needs exactly that, and the series gives it without an exponential).
 PsiTerms thin_series(double a, double b, bool with_zeta, double* opacity = nullptr) {
   const double c = 0.5 * (b - a), f1 = 0.5 * (a + b);
-  // Terms beyond k add less than 6 m^k / (k + 1)! relative: fewer suffice for thinner segments.
-  // Counts for that bound to stay near 1e-13 (the kernel test's worst case stays 2.2e-13): one
-  // branch serves nearly every segment of a fine mesh.
+  // With k terms the relative error is about 2 m^k / (k + 1)!: fewer terms suffice for thinner
+  // segments. Each branch keeps it near 1e-13 at its upper limit (the kernel test's worst case
+  // over its grid stays 2.2e-13).
   const double m = std::max(a, b);
   PsiTerms out;
-  if (m <= 1e-3) {
-    out = thin_series_terms<4>(a, c);
-    if (opacity) *opacity = one_minus_exp_series<4>(f1);
-  } else if (m <= 1e-2) {
-    out = thin_series_terms<6>(a, c);
-    if (opacity) *opacity = one_minus_exp_series<6>(f1);
-  } else {
-    out = thin_series_terms<kSeriesTerms>(a, c);
-    if (opacity) *opacity = one_minus_exp_series<kSeriesTerms>(f1);
-  }
+  double one_minus_zeta = 0;
+  if (m <= 1.5e-3) out = thin_series_terms<4>(a, c, f1, one_minus_zeta);
+  else if (m <= 7.5e-3) out = thin_series_terms<5>(a, c, f1, one_minus_zeta);
+  else if (m <= 2.5e-2) out = thin_series_terms<6>(a, c, f1, one_minus_zeta);
+  else out = thin_series_terms<kSeriesTerms>(a, c, f1, one_minus_zeta);
+  if (opacity) *opacity = one_minus_zeta;
   if (with_zeta) out.zeta = std::exp(-f1);
   return out;
 }
@@ -237,7 +233,11 @@ PsiTerms psi_terms(double a, double b, bool with_zeta) {
 
 PsiTerms psi_terms(double a, double b) { return psi_terms(a, b, true); }
 
-Segment integrate_linear(double length, double tau_front, double tau_back, const Vec3& c_front, const Vec3& c_back) {
+namespace {
+
+// integrate_linear, inlined into the exact kernel's loop.
+[[gnu::always_inline]] inline Segment linear_segment(double length, double tau_front, double tau_back, const Vec3& c_front,
+                                                     const Vec3& c_back) {
   Segment out;
   if (!(length > 0)) return out;
   const double a = length * tau_front, b = length * tau_back;
@@ -255,6 +255,12 @@ Segment integrate_linear(double length, double tau_front, double tau_back, const
   return out;
 }
 
+}  // namespace
+
+Segment integrate_linear(double length, double tau_front, double tau_back, const Vec3& c_front, const Vec3& c_back) {
+  return linear_segment(length, tau_front, tau_back, c_front, c_back);
+}
+
 namespace {
 
 // Index of the first control point above `lo`; the segment has no control point strictly inside
@@ -269,70 +275,79 @@ std::size_t first_above(const std::vector<double>& xs, double lo) {
   return static_cast<std::size_t>(std::upper_bound(xs.begin(), xs.end(), lo) - xs.begin());
 }
 
-// The table's values at both ends of a segment lying within one of its intervals (one division).
-template <typename T>
-[[gnu::always_inline]] inline void values_in(const std::vector<double>& xs, const std::vector<T>& ys, std::size_t above,
-                                             double s0, double s1, T& v0, T& v1) {
-  if (above == 0 || above == xs.size()) {
-    v0 = v1 = above == 0 ? ys.front() : ys.back();
-    return;
+}  // namespace
+
+ExactKernel::ExactKernel(const TransferFunction& tf) : x_(tf.breakpoints()) {
+  const auto tau = [&](double s) { return std::max(0.0, tf.opacity_at(s)); };
+  pieces_.push_back({0, x_.empty() ? 0 : tau(x_.front()), 0, x_.empty() ? Vec3{} : tf.color_at(x_.front()), {}});
+  for (std::size_t k = 1; k < x_.size(); ++k) {
+    // Each table is linear between its own points, so between consecutive points of the union too.
+    const double x0 = x_[k - 1], x1 = x_[k], width = x1 - x0;
+    const Vec3 c0 = tf.color_at(x0), c1 = tf.color_at(x1);
+    Piece p{x0, tau(x0), (tau(x1) - tau(x0)) / width, c0, {}};
+    for (std::size_t c = 0; c < 3; ++c) p.color_slope[c] = (c1[c] - c0[c]) / width;
+    pieces_.push_back(p);
   }
-  const double x0 = xs[above - 1], inverse_width = 1 / (xs[above] - x0);
-  const double w0 = std::clamp((s0 - x0) * inverse_width, 0.0, 1.0), w1 = std::clamp((s1 - x0) * inverse_width, 0.0, 1.0);
-  const T& y0 = ys[above - 1];
-  const T& y1 = ys[above];
-  if constexpr (std::is_same_v<T, double>) {
-    v0 = y0 + w0 * (y1 - y0);
-    v1 = y0 + w1 * (y1 - y0);
-  } else {
-    for (std::size_t c = 0; c < v0.size(); ++c) {
-      v0[c] = y0[c] + w0 * (y1[c] - y0[c]);
-      v1[c] = y0[c] + w1 * (y1[c] - y0[c]);
-    }
+  if (!x_.empty()) pieces_.push_back({0, tau(x_.back()), 0, tf.color_at(x_.back()), {}});
+  if (x_.size() >= 2 && x_.back() > x_.front()) {
+    bin_scale_ = kBins / (x_.back() - x_.front());
+    // Each bin starts from the count below the previous bin's start: rounding in piece_of cannot
+    // put a scalar in a bin whose start lies above it by a whole bin.
+    for (int b = 0; b < kBins; ++b)
+      bin_piece_.push_back(static_cast<std::uint32_t>(first_above(x_, x_.front() + (b - 1) / bin_scale_)));
   }
 }
 
-}  // namespace
+// The piece holding s: the number of control points at or below it.
+[[gnu::always_inline]] inline std::size_t ExactKernel::piece_of(double s) const {
+  if (bin_piece_.empty()) return first_above(x_, s);
+  const double position = std::clamp((s - x_.front()) * bin_scale_, 0.0, kBins - 1.0);
+  std::size_t k = bin_piece_[static_cast<std::size_t>(position)];
+  while (k < x_.size() && x_[k] <= s) ++k;
+  return k;
+}
+
+[[gnu::always_inline]] inline Segment ExactKernel::piece(std::size_t k, double s0, double s1, double length) const {
+  const Piece& p = pieces_[k];
+  const double d0 = s0 - p.origin, d1 = s1 - p.origin;
+  Vec3 c0, c1;
+  for (std::size_t c = 0; c < 3; ++c) {
+    c0[c] = p.color0[c] + p.color_slope[c] * d0;
+    c1[c] = p.color0[c] + p.color_slope[c] * d1;
+  }
+  // The slope form may round a hair below zero where the attenuation reaches zero.
+  return linear_segment(length, std::max(0.0, p.tau0 + p.tau_slope * d0), std::max(0.0, p.tau0 + p.tau_slope * d1), c0, c1);
+}
+
+Segment ExactKernel::operator()(double s_front, double s_back, double length) const {
+  if (!(length > 0) || std::isnan(s_front) || std::isnan(s_back)) return {};
+  const double lo = std::min(s_front, s_back), hi = std::max(s_front, s_back);
+  // Piece k spans [x_[k-1], x_[k]]; most segments of a fine mesh lie inside one.
+  const std::size_t k = piece_of(lo);
+  if (k == x_.size() || x_[k] >= hi) return piece(k, s_front, s_back, length);
+  std::size_t j = k;  // the piece holding hi
+  while (j < x_.size() && x_[j] < hi) ++j;
+  const double per_unit = length / (hi - lo);
+  Segment total;
+  double s = s_front;
+  if (s_front <= s_back) {
+    for (std::size_t p = k; p <= j; ++p) {
+      const double end = p < j ? x_[p] : s_back;
+      append(total, piece(p, s, end, std::abs(end - s) * per_unit));
+      s = end;
+    }
+  } else {
+    for (std::size_t p = j + 1; p-- > k;) {
+      const double end = p > k ? x_[p - 1] : s_back;
+      append(total, piece(p, s, end, std::abs(end - s) * per_unit));
+      s = end;
+    }
+  }
+  return total;
+}
 
 Segment integrate_segment(const TransferFunction& tf, double s_front, double s_back, double length) {
-  Segment total;
-  if (!(length > 0) || std::isnan(s_front) || std::isnan(s_back)) return total;
-  const double lo = std::min(s_front, s_back), hi = std::max(s_front, s_back);
-  // Most segments of a fine mesh lie between two control points of both tables: one piece, both
-  // ends interpolated in the interval found once.
-  const std::size_t color_above = first_above(tf.color_x, lo), opacity_above = first_above(tf.opacity_x, lo);
-  if ((color_above == tf.color_x.size() || tf.color_x[color_above] >= hi) &&
-      (opacity_above == tf.opacity_x.size() || tf.opacity_x[opacity_above] >= hi) && !tf.color_x.empty() &&
-      !tf.opacity_x.empty()) {
-    double tau_front, tau_back;
-    Vec3 c_front, c_back;
-    values_in(tf.opacity_x, tf.opacity, opacity_above, s_front, s_back, tau_front, tau_back);
-    values_in(tf.color_x, tf.color, color_above, s_front, s_back, c_front, c_back);
-    return integrate_linear(length, tau_front, tau_back, c_front, c_back);
-  }
-  const auto piece = [&](double s0, double s1, double piece_length) {
-    append(total, integrate_linear(piece_length, tf.opacity_at(s0), tf.opacity_at(s1), tf.color_at(s0), tf.color_at(s1)));
-  };
-  thread_local std::vector<double> cuts;
-  cuts.clear();
-  for (const auto* xs : {&tf.color_x, &tf.opacity_x})
-    for (const double x : *xs)
-      if (x > lo && x < hi) cuts.push_back(x);
-  if (cuts.empty()) {
-    piece(s_front, s_back, length);
-    return total;
-  }
-  std::sort(cuts.begin(), cuts.end());
-  cuts.erase(std::unique(cuts.begin(), cuts.end()), cuts.end());
-  if (s_front > s_back) std::reverse(cuts.begin(), cuts.end());
-  const double per_unit = length / (hi - lo);
-  double s = s_front;
-  for (const double cut : cuts) {
-    piece(s, cut, std::abs(cut - s) * per_unit);
-    s = cut;
-  }
-  piece(s, s_back, std::abs(s_back - s) * per_unit);
-  return total;
+  return ExactKernel(tf)(s_front, s_back, length);
 }
 
 }  // namespace metacell::render

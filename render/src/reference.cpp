@@ -165,7 +165,7 @@ class Band {
     });
   }
 
-  void integrate(const TransferFunction& tf, Image& image) {
+  void integrate(const ExactKernel& kernel, Image& image) {
     for_row_sets(y0_, y1_, threads_, [&](int k, int n) {
       auto& found = found_[static_cast<std::size_t>(k)];
       const int rows = (y1_ - y0_ - k + n - 1) / n;
@@ -182,7 +182,7 @@ class Band {
         const auto end = pieces.begin() + static_cast<std::ptrdiff_t>(start[i + 1]);
         std::sort(begin, end);
         PixelSum sum;
-        for (auto p = begin; p != end; ++p) sum.add(integrate_segment(tf, p->s_in, p->s_out, p->length));
+        for (auto p = begin; p != end; ++p) sum.add(kernel(p->s_in, p->s_out, p->length));
         const auto w = static_cast<std::size_t>(w_);
         const std::size_t y = static_cast<std::size_t>(y0_ + k) + (i / w) * static_cast<std::size_t>(n), x = i % w;
         float* out = &image.rgba[4 * (y * w + x)];
@@ -224,6 +224,7 @@ Image render_reference(format::ContainerReader& reader, std::size_t field, const
   for (const auto& rec : table) boxes.push_back(pixel_box(corners(rec.bounds), view));
   const int rows = band_rows(reader, view);
   std::vector<Tet> tets;
+  const ExactKernel kernel(tf);
   for (int y0 = 0; y0 < h; y0 += rows) {
     const int y1 = std::min(h, y0 + rows);
     Band band(view, y0, y1, threads);
@@ -238,7 +239,7 @@ Image render_reference(format::ContainerReader& reader, std::size_t field, const
     }
     band.add(tets);
     tets.clear();
-    band.integrate(tf, image);
+    band.integrate(kernel, image);
   }
   return image;
 }

@@ -262,7 +262,8 @@ class FaceBuffer {
     std::array<int, 4> bb;
     if (!box({&m.pixels[ia], &m.pixels[ib], &m.pixels[ic]}, bb)) return 0;
     Vec3 outward = cross(sub(b, a), sub(c, a));
-    if (dot(outward, sub(m.cell.points[v[3]], a)) > 0) outward = {-outward[0], -outward[1], -outward[2]};
+    const bool flipped = dot(outward, sub(m.cell.points[v[3]], a)) > 0;
+    if (flipped) outward = {-outward[0], -outward[1], -outward[2]};
     const bool shared = (m.face_flags[face] & SweepMetaCell::kShared) != 0;
     const Vec3 e1 = sub(b, a), e2 = sub(c, a);
     const double s_lo = std::min({sa, sb, sc}), s_hi = std::max({sa, sb, sc});
@@ -272,25 +273,29 @@ class FaceBuffer {
       // A perspective camera's rays share their origin O: with T = O - a, the ray O + t d hits the
       // plane where u = d.(e2 x T) / det, v = d.(T x e1) / det, t = e2.(T x e1) / det and
       // det = d.(e2 x e1), so every pixel costs three dot products (the same scalar triple
-      // products the general test forms per pixel, grouped once per face).
-      const Vec3 tv = sub(origin_[0], a), qv = cross(tv, e1), n = cross(e2, e1), m = cross(e2, tv);
+      // products the general test forms per pixel, grouped once per face). The bounds on u, v
+      // and t are tested on the numerators against |det| (no division for a miss), and
+      // outward.d is -det exactly (e2 x e1 is e1 x e2 negated component by component).
+      const Vec3 tv = sub(origin_[0], a), qv = cross(tv, e1), n = cross(e2, e1), mv = cross(e2, tv);
       const double t_numerator = dot(e2, qv);
-      for (int y = bb[1]; y <= bb[3]; ++y)
+      constexpr double kLow = -kSlack, kHigh = 1 + kSlack;
+      for (int y = bb[1]; y <= bb[3]; ++y) {
+        const std::size_t row = index(bb[0], y) - static_cast<std::size_t>(bb[0]);
         for (int x = bb[0]; x <= bb[2]; ++x) {
-          const std::size_t i = index(x, y);
+          const std::size_t i = row + static_cast<std::size_t>(x);
           if (done_[i]) continue;
           const Vec3& d = direction_[i];
-          const double det = dot(d, n);
-          if (det == 0) continue;
-          const double u = dot(d, m) / det;
-          if (u < -kSlack || u > 1 + kSlack) continue;
-          const double v = dot(d, qv) / det;
-          if (v < -kSlack || u + v > 1 + kSlack) continue;
-          const double t = t_numerator / det;
-          if (!(t > 0)) continue;
-          add_crossing(i, t, std::clamp((1 - u - v) * sa + u * sb + v * sc, s_lo, s_hi), seam, dot(outward, d) > 0, shared);
+          const double det = dot(d, n), un = dot(d, mv), vn = dot(d, qv);
+          const double sign = det < 0 ? -1.0 : 1.0, size = sign * det, us = sign * un, vs = sign * vn;
+          const bool hit = (size > 0) & (us >= kLow * size) & (us <= kHigh * size) & (vs >= kLow * size) &
+                           (us + vs <= kHigh * size) & (sign * t_numerator > 0);
+          if (!hit) continue;
+          const double inverse = 1 / det, u = un * inverse, w = vn * inverse;
+          add_crossing(i, t_numerator * inverse, std::clamp((1 - u - w) * sa + u * sb + w * sc, s_lo, s_hi), seam,
+                       flipped ? det > 0 : det < 0, shared);
           ++added;
         }
+      }
       return added;
     }
     for (int y = bb[1]; y <= bb[3]; ++y)
@@ -317,9 +322,10 @@ class FaceBuffer {
     return added;
   }
 
-  void add_crossing(std::size_t i, double t, double s, std::uint32_t seam, bool leaving, bool shared) {
-    lists_[i].push_back({t, s, seam, leaving, shared, false});
-    if (lists_[i].size() > cap_[i]) overflowing_.push_back(i);
+  [[gnu::always_inline]] void add_crossing(std::size_t i, double t, double s, std::uint32_t seam, bool leaving, bool shared) {
+    auto& list = lists_[i];
+    list.push_back({t, s, seam, leaving, shared, false});
+    if (list.size() > cap_[i]) overflowing_.push_back(i);
   }
 
   // Rays whose origin lies inside this tet start with a crossing at depth 0.

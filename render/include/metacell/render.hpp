@@ -67,6 +67,30 @@ Segment integrate_linear(double length, double tau_front, double tau_back, const
 // The scalar is linear from s_front to s_back; split at every control point crossed.
 Segment integrate_segment(const TransferFunction& tf, double s_front, double s_back, double length);
 
+// integrate_segment with the transfer function's colour and opacity formed once as linear pieces
+// over the union of their control points (integrate_segment forms them on every call): a
+// segment inside one piece costs one search and no division.
+class ExactKernel {
+ public:
+  explicit ExactKernel(const TransferFunction& tf);
+  Segment operator()(double s_front, double s_back, double length) const;
+
+ private:
+  // Over piece k: value(s) = value0 + slope * (s - origin).
+  struct Piece {
+    double origin, tau0, tau_slope;
+    Vec3 color0, color_slope;
+  };
+  Segment piece(std::size_t k, double s0, double s1, double length) const;
+  std::size_t piece_of(double s) const;
+  std::vector<double> x_;      // the control points of both tables, increasing
+  std::vector<Piece> pieces_;  // below x_[0], between consecutive points, above the last
+  // Equal bins over [x_.front(), x_.back()]: per bin, a piece at or before that of any scalar in it.
+  static constexpr int kBins = 64;
+  std::vector<std::uint32_t> bin_piece_;
+  double bin_scale_ = 0;
+};
+
 // The cheap approximation: the segment taken as homogeneous at the scalar of its midpoint.
 Segment integrate_midpoint(const TransferFunction& tf, double s_front, double s_back, double length);
 
@@ -109,13 +133,14 @@ class SegmentIntegrator {
       case IntegrationKernel::preintegrated: return table_->lookup(s_front, s_back, length);
       case IntegrationKernel::exact: break;
     }
-    return integrate_segment(*tf_, s_front, s_back, length);
+    return (*exact_)(s_front, s_back, length);
   }
 
  private:
   const TransferFunction* tf_;
   IntegrationKernel kernel_;
   std::shared_ptr<const PreintegrationTable> table_;  // preintegrated only
+  std::shared_ptr<const ExactKernel> exact_;          // exact only
 };
 
 // 1 - Psi, Psi - zeta and zeta for a = D tau_f, b = D tau_b (REFERENCES §4), all without cancellation.
