@@ -13,6 +13,7 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <csignal>
@@ -23,6 +24,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "metacell/render.hpp"
@@ -35,6 +37,7 @@ double seconds_since(Clock::time_point start) { return std::chrono::duration<dou
 
 constexpr int kExitError = 1, kExitBadInput = 2, kExitOutputExists = 3;
 constexpr int kTagRequest = 1, kTagAssign = 2, kTagWorkerSummary = 3;
+constexpr int kTilesAhead = 1;  // tiles a worker asks for beyond the one it renders
 constexpr int kHeader = 15;  // doubles before the pixels in a tile result
 
 struct Options {
@@ -229,48 +232,132 @@ void render_scheduled(TileRenderer& renderer, int renderer_id, int view, TileSch
   }
 }
 
-// Host side of one view: hand out tiles to the workers that ask and render tiles itself on a
-// second thread (`own`; it reads through its own serial reader, so only this thread calls MPI),
-// collect results, then release the workers.
-Image host_view(const Job& job, int view, int ranks, TileRenderer& own, std::vector<TileRecord>& records, double& busy) {
-  const View v(job.cameras[static_cast<std::size_t>(view)], job.width, job.height);
-  own.set_view(v);
+void write_outputs(const Job& job, int view, const Image& image) {
+  const int n = job.opt.views;
+  if (!job.opt.output.empty()) write_png(image, view_name(job.opt.output, view, n), job.background, job.opt.alpha);
+  if (!job.opt.float_output.empty()) write_pfm(image, view_name(job.opt.float_output, view, n), job.background);
+}
+
+// Every view's tiles, handed out view after view: a renderer with nothing left in view v takes
+// tiles of v + 1 while the others finish v, so no renderer waits at the end of a view.
+class ViewSchedule {
+ public:
+  ViewSchedule(const Job& job, int renderers) : current_(static_cast<std::size_t>(renderers), 0) {
+    for (int v = 0; v < job.opt.views; ++v) views_.push_back(make_schedule(job, renderers, job.static_schedule));
+  }
+  // The next {view, tile} for a renderer, or {-1, -1} when no view has a tile left for it.
+  std::array<int, 2> next(int renderer) {
+    int& v = current_[static_cast<std::size_t>(renderer)];
+    for (; v < static_cast<int>(views_.size()); ++v) {
+      const int tile = views_[static_cast<std::size_t>(v)].next(renderer);
+      if (tile >= 0) return {v, tile};
+    }
+    return {-1, -1};
+  }
+
+ private:
+  std::vector<TileSchedule> views_;
+  std::vector<int> current_;
+};
+
+// Host side: hands out tiles to the workers that ask and renders tiles itself on a second thread
+// (`own`; it reads through its own serial reader, so only this thread calls MPI), collects the
+// results, and releases the workers once no tile is left. A view is written as soon as all its
+// tiles are in, by the host's renderer between two of its tiles (the workers go on meanwhile);
+// views still open when the host's renderer runs out of tiles are written at the end.
+void host_all(const Job& job, int ranks, TileRenderer& own, std::vector<TileRecord>& records, double& busy,
+              double& write_seconds) {
   const std::vector<Tile> tiles = make_tiles(job.width, job.height, job.render.tiles_x, job.render.tiles_y);
-  Image image = blank(job.width, job.height);
-  TileSchedule schedule = make_schedule(job, ranks, job.static_schedule);
+  const auto views = static_cast<std::size_t>(job.opt.views);
+  ViewSchedule schedule(job, ranks);
   std::mutex lock;
+  std::vector<std::optional<Image>> images(views);  // allocated by a view's first tile, freed once written
+  std::vector<std::size_t> tiles_left(views, tiles.size());
+  std::size_t next_to_write = 0;
+  const auto image_of = [&](int view) -> Image& {  // under the lock
+    std::optional<Image>& slot = images[static_cast<std::size_t>(view)];
+    if (!slot) slot = blank(job.width, job.height);
+    return *slot;
+  };
+  const auto write_finished = [&] {  // in view order, outside the lock
+    for (;;) {
+      Image image;
+      std::size_t v = 0;
+      {
+        const std::lock_guard<std::mutex> hold(lock);
+        if (next_to_write >= views || tiles_left[next_to_write] > 0) return;
+        v = next_to_write++;
+        image = std::move(*images[v]);
+        images[v].reset();
+      }
+      const auto start = Clock::now();
+      write_outputs(job, static_cast<int>(v), image);
+      write_seconds += seconds_since(start);
+    }
+  };
   std::exception_ptr failure;
   std::thread host_renderer([&] {
     try {
-      render_scheduled(own, 0, view, schedule, lock, image, records, busy);
+      int current = -1;
+      for (;;) {
+        write_finished();
+        std::array<int, 2> next{};
+        Image* image = nullptr;
+        {
+          const std::lock_guard<std::mutex> hold(lock);
+          next = schedule.next(0);
+          if (next[0] < 0) return;
+          image = &image_of(next[0]);
+        }
+        if (next[0] != current) own.set_view(View(job.cameras[static_cast<std::size_t>(next[0])], job.width, job.height));
+        current = next[0];
+        const auto start = Clock::now();
+        TileRecord r;
+        r.view = next[0];
+        r.tile = next[1];
+        r.box = own.tile(static_cast<std::size_t>(next[1]));
+        own.render(static_cast<std::size_t>(next[1]), *image, r.stats);  // its own pixels only: no lock
+        r.seconds = seconds_since(start);
+        busy += r.seconds;
+        const std::lock_guard<std::mutex> hold(lock);
+        records.push_back(r);
+        --tiles_left[static_cast<std::size_t>(next[0])];
+      }
     } catch (...) {
       failure = std::current_exception();
     }
   });
-  int released = 0;
+  // A worker sends kTilesAhead + 1 requests at start and one with each result, so it is done once
+  // its requests number its tiles plus kTilesAhead + 1 (every tile's result is in).
+  std::vector<std::int64_t> requests(static_cast<std::size_t>(ranks), 0), assigned(requests);
+  int finished = 0;
   std::vector<double> message;
-  while (released < ranks - 1) {
+  while (finished < ranks - 1) {
     const MPI_Status status = probe_politely(MPI_ANY_SOURCE, kTagRequest);
+    const auto worker = static_cast<std::size_t>(status.MPI_SOURCE);
+    ++requests[worker];
     int count = 0;
     MPI_Get_count(&status, MPI_DOUBLE, &count);
     message.resize(static_cast<std::size_t>(count));
     MPI_Recv(message.data(), count, MPI_DOUBLE, status.MPI_SOURCE, kTagRequest, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
-    int assign = -1;
+    std::array<int, 2> assign{};
     {
       const std::lock_guard<std::mutex> hold(lock);
       if (count >= kHeader) {
         TileRecord r = unpack_stats(message.data(), status.MPI_SOURCE, tiles);
-        copy_tile(r.box, message.data() + kHeader, image);
+        copy_tile(r.box, message.data() + kHeader, image_of(r.view));
         records.push_back(r);
+        --tiles_left[static_cast<std::size_t>(r.view)];
       }
       assign = schedule.next(status.MPI_SOURCE);
     }
-    if (assign < 0) ++released;
-    MPI_Send(&assign, 1, MPI_INT, status.MPI_SOURCE, kTagAssign, MPI_COMM_WORLD);
+    if (assign[0] >= 0) ++assigned[worker];
+    MPI_Send(assign.data(), 2, MPI_INT, status.MPI_SOURCE, kTagAssign, MPI_COMM_WORLD);
+    if (requests[worker] == assigned[worker] + kTilesAhead + 1) ++finished;
   }
   host_renderer.join();
   if (failure) std::rethrow_exception(failure);
-  return image;
+  write_finished();
 }
 
 // --test-worker-fault: worker rank 1 dies (SIGKILL, as a crash or the OOM killer would do it) or
@@ -283,27 +370,38 @@ void inject_fault_for_tests(const Options& opt, int tiles_done) {
   throw RenderError("worker rank 1: injected fault (--test-worker-fault)");
 }
 
-// Worker side of one view: ask, render, send back, until told -1. The renderer lives across
-// views: meta-cells it keeps are not read again.
-void worker_view(const Job& job, int view, TileRenderer& renderer, double& busy, int& tiles_done) {
-  const View v(job.cameras[static_cast<std::size_t>(view)], job.width, job.height);
-  renderer.set_view(v);
-  std::vector<double> message;  // empty = "ready"
+// Worker side: ask, render, send back, until told {-1, -1}. It keeps kTilesAhead requests
+// ahead of the tile it renders, so the next assignment is waiting when a tile is done (the host
+// answers within its polling interval, up to 0.5 ms). The renderer lives across views: meta-cells
+// it keeps are not read again.
+void worker_all(const Job& job, TileRenderer& renderer, double& busy, int& tiles_done) {
+  for (int k = 0; k <= kTilesAhead; ++k) MPI_Send(nullptr, 0, MPI_DOUBLE, 0, kTagRequest, MPI_COMM_WORLD);
+  int pending = kTilesAhead + 1;  // requests not answered yet
+  int current = -1;
+  std::vector<double> message;
   for (;;) {
-    MPI_Send(message.data(), int(message.size()), MPI_DOUBLE, 0, kTagRequest, MPI_COMM_WORLD);
-    int assign = -1;
-    MPI_Recv(&assign, 1, MPI_INT, 0, kTagAssign, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
-    if (assign < 0) return;
+    std::array<int, 2> assign{};
+    MPI_Recv(assign.data(), 2, MPI_INT, 0, kTagAssign, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+    --pending;
+    const auto [view, tile] = assign;
+    if (view < 0) {  // no tile left: the other answers say so too
+      for (; pending > 0; --pending) MPI_Recv(assign.data(), 2, MPI_INT, 0, kTagAssign, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+      return;
+    }
+    if (view != current) renderer.set_view(View(job.cameras[static_cast<std::size_t>(view)], job.width, job.height));
+    current = view;
     const auto start = Clock::now();
     TileStats stats;
-    Image scratch = blank_tile(renderer.tile(static_cast<std::size_t>(assign)));
-    renderer.render(static_cast<std::size_t>(assign), scratch, stats);
+    Image scratch = blank_tile(renderer.tile(static_cast<std::size_t>(tile)));
+    renderer.render(static_cast<std::size_t>(tile), scratch, stats);
     const double seconds = seconds_since(start);
     busy += seconds;
     ++tiles_done;
     inject_fault_for_tests(job.opt, tiles_done);
-    message = pack_stats(view, assign, stats, seconds);
+    message = pack_stats(view, tile, stats, seconds);
     message.insert(message.end(), scratch.rgba.begin(), scratch.rgba.end());
+    MPI_Send(message.data(), int(message.size()), MPI_DOUBLE, 0, kTagRequest, MPI_COMM_WORLD);
+    ++pending;
   }
 }
 
@@ -321,11 +419,6 @@ Image serial_view(const Job& job, int view, format::ContainerReader& reader, Til
   return image;
 }
 
-void write_outputs(const Job& job, int view, const Image& image) {
-  const int n = job.opt.views;
-  if (!job.opt.output.empty()) write_png(image, view_name(job.opt.output, view, n), job.background, job.opt.alpha);
-  if (!job.opt.float_output.empty()) write_pfm(image, view_name(job.opt.float_output, view, n), job.background);
-}
 
 void write_stats(const Job& job, const std::vector<TileRecord>& records, const nlohmann::json& workers,
                  const nlohmann::json& phases, int ranks) {
@@ -439,7 +532,7 @@ int render_all(const Job& job, int rank, int ranks, std::vector<TileRecord>& rec
   auto start = Clock::now();
   format::OpenOptions open;
   if (parallel && rank != 0) open = {format::IoMode::independent, worker_comm};
-  // The host renders too, reading serially on its own thread (see host_view).
+  // The host renders too, reading serially on its own thread (see host_all).
   std::optional<format::ContainerReader> reader;
   reader.emplace(job.opt.input, open);
   std::optional<TileRenderer> renderer;
@@ -448,25 +541,21 @@ int render_all(const Job& job, int rank, int ranks, std::vector<TileRecord>& rec
   double busy = 0;
   int tiles_done = 0;
   double render_seconds = 0, write_seconds = 0;
-  for (int v = 0; v < job.opt.views; ++v) {
-    start = Clock::now();
-    if (!parallel) {
-      if (rank == 0) {
-        const Image image = serial_view(job, v, *reader, *renderer, records);
-        render_seconds += seconds_since(start);
-        start = Clock::now();
-        write_outputs(job, v, image);
-        write_seconds += seconds_since(start);
-      }
-    } else if (rank == 0) {
-      const Image image = host_view(job, v, ranks, *renderer, records, busy);
+  if (!parallel) {
+    for (int v = 0; v < job.opt.views && rank == 0; ++v) {
+      start = Clock::now();
+      const Image image = serial_view(job, v, *reader, *renderer, records);
       render_seconds += seconds_since(start);
       start = Clock::now();
       write_outputs(job, v, image);
       write_seconds += seconds_since(start);
-    } else {
-      worker_view(job, v, *renderer, busy, tiles_done);
     }
+  } else if (rank == 0) {
+    start = Clock::now();
+    host_all(job, ranks, *renderer, records, busy, write_seconds);
+    render_seconds = seconds_since(start) - write_seconds;  // writing overlapped the workers' tiles
+  } else {
+    worker_all(job, *renderer, busy, tiles_done);
   }
   phases["render"] = render_seconds;
   phases["write"] = write_seconds;

@@ -83,6 +83,15 @@ double face_near(const SweepMetaCell& m, std::size_t face) {
   return std::min({m.depth[v[0]], m.depth[v[1]], m.depth[v[2]]});
 }
 
+// Where the scratch file goes: the option, else the system's temporary directory (TMPDIR naming
+// no directory falls back to /tmp: spilling only saves time).
+std::filesystem::path spill_directory(const RenderOptions& options) {
+  if (!options.spill_dir.empty()) return options.spill_dir;
+  std::error_code error;
+  std::filesystem::path dir = std::filesystem::temp_directory_path(error);
+  return error ? std::filesystem::path("/tmp") : dir;
+}
+
 // Screen distance (pixels) between a meta-cell's projected box and a tile; 0 if they overlap.
 double box_tile_gap(const ProjectedBox& b, const Tile& t) {
   if (b.behind_eye) return 0;
@@ -417,8 +426,7 @@ SweepScene::SweepScene(format::ContainerReader& reader, std::size_t field, const
                        const RenderOptions& options)
     : reader_(reader), field_(field), tf_(tf), options_(options),
       integrator_(tf, options.kernel, options.preint_size), zero_(tf),
-      spill_(options.spill_dir.empty() ? std::filesystem::temp_directory_path() : std::filesystem::path(options.spill_dir),
-             options.spill_bytes) {
+      spill_(spill_directory(options), options.spill_bytes) {
   const auto& table = reader.table();
   spilled_.resize(table.size());
   visible_.assign(table.size(), 0);
