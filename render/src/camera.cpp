@@ -129,8 +129,7 @@ View::View(const Camera& camera, int width, int height) : camera_(camera), width
 }
 
 void View::ray(int x, int y, Vec3& origin, Vec3& direction) const {
-  const double u = ((x + 0.5) / width_ * 2 - 1) * half_width_;
-  const double v = (1 - (y + 0.5) / height_ * 2) * half_height_;
+  const double u = column(x), v = row(y);
   if (camera_.orthographic) {
     origin = add_scaled(add_scaled(camera_.position, right_, u), up_, v);
     direction = forward_;

@@ -235,30 +235,22 @@ PsiTerms psi_terms(double a, double b) { return psi_terms(a, b, true); }
 
 namespace {
 
-// integrate_linear, inlined into the exact kernel's loop.
-[[gnu::always_inline]] inline Segment linear_segment(double length, double tau_front, double tau_back, const Vec3& c_front,
-                                                     const Vec3& c_back) {
-  Segment out;
-  if (!(length > 0)) return out;
-  const double a = length * tau_front, b = length * tau_back;
-  if (a >= 0 && b >= 0 && std::max(a, b) <= kSeries) {  // nearly every segment of a fine mesh
-    double opacity = 0;
-    const PsiTerms terms = thin_series(a, b, false, &opacity);
-    for (int c = 0; c < 3; ++c) out.color[c] = c_front[c] * terms.one_minus_psi + c_back[c] * terms.psi_minus_zeta;
-    out.alpha = opacity;
-    return out;
-  }
-  const PsiTerms terms = psi_terms(a, b, false);
-  for (int c = 0; c < 3; ++c) out.color[c] = c_front[c] * terms.one_minus_psi + c_back[c] * terms.psi_minus_zeta;
+// 1 - Psi, Psi - zeta and the opacity 1 - zeta of a segment of optical depths a, b at its ends.
+[[gnu::always_inline]] inline PsiTerms segment_terms(double a, double b, double& alpha) {
+  if (a >= 0 && b >= 0 && std::max(a, b) <= kSeries) return thin_series(a, b, false, &alpha);  // nearly every one
   const double optical_depth = 0.5 * (std::max(a, 0.0) + std::max(b, 0.0));
-  out.alpha = std::isfinite(optical_depth) ? -std::expm1(-optical_depth) : 1.0;
-  return out;
+  alpha = std::isfinite(optical_depth) ? -std::expm1(-optical_depth) : 1.0;
+  return psi_terms(a, b, false);
 }
 
 }  // namespace
 
 Segment integrate_linear(double length, double tau_front, double tau_back, const Vec3& c_front, const Vec3& c_back) {
-  return linear_segment(length, tau_front, tau_back, c_front, c_back);
+  Segment out;
+  if (!(length > 0)) return out;
+  const PsiTerms terms = segment_terms(length * tau_front, length * tau_back, out.alpha);
+  for (int c = 0; c < 3; ++c) out.color[c] = c_front[c] * terms.one_minus_psi + c_back[c] * terms.psi_minus_zeta;
+  return out;
 }
 
 namespace {
@@ -308,15 +300,17 @@ ExactKernel::ExactKernel(const TransferFunction& tf) : x_(tf.breakpoints()) {
 }
 
 [[gnu::always_inline]] inline Segment ExactKernel::piece(std::size_t k, double s0, double s1, double length) const {
+  Segment out;
+  if (!(length > 0)) return out;
   const Piece& p = pieces_[k];
   const double d0 = s0 - p.origin, d1 = s1 - p.origin;
-  Vec3 c0, c1;
-  for (std::size_t c = 0; c < 3; ++c) {
-    c0[c] = p.color0[c] + p.color_slope[c] * d0;
-    c1[c] = p.color0[c] + p.color_slope[c] * d1;
-  }
   // The slope form may round a hair below zero where the attenuation reaches zero.
-  return linear_segment(length, std::max(0.0, p.tau0 + p.tau_slope * d0), std::max(0.0, p.tau0 + p.tau_slope * d1), c0, c1);
+  const double tau0 = std::max(0.0, p.tau0 + p.tau_slope * d0), tau1 = std::max(0.0, p.tau0 + p.tau_slope * d1);
+  const PsiTerms terms = segment_terms(length * tau0, length * tau1, out.alpha);
+  // c(s0) (1 - Psi) + c(s1) (Psi - zeta) with c = color0 + slope d, grouped by color0 and slope.
+  const double sum = terms.one_minus_psi + terms.psi_minus_zeta, moment = d0 * terms.one_minus_psi + d1 * terms.psi_minus_zeta;
+  for (std::size_t c = 0; c < 3; ++c) out.color[c] = p.color0[c] * sum + p.color_slope[c] * moment;
+  return out;
 }
 
 Segment ExactKernel::operator()(double s_front, double s_back, double length) const {

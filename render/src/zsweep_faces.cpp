@@ -91,6 +91,13 @@ class FaceBuffer {
       }
     common_origin_ = n > 0 && std::all_of(origin_.begin(), origin_.begin() + static_cast<std::ptrdiff_t>(n),
                                            [&](const Vec3& o) { return o == origin_[0]; });
+    forward_ = view.forward();
+    right_ = view.right();
+    up_ = view.up();
+    columns_.resize(static_cast<std::size_t>(width_));
+    for (int x = tile.x0; x < tile.x1; ++x) columns_[static_cast<std::size_t>(x - tile.x0)] = view.column(x);
+    rows_.resize(static_cast<std::size_t>(tile.y1 - tile.y0));
+    for (int y = tile.y0; y < tile.y1; ++y) rows_[static_cast<std::size_t>(y - tile.y0)] = view.row(y);
   }
   bool all_done() const { return remaining_ == 0; }
 
@@ -272,20 +279,26 @@ class FaceBuffer {
     if (common_origin_) {
       // A perspective camera's rays share their origin O: with T = O - a, the ray O + t d hits the
       // plane where u = d.(e2 x T) / det, v = d.(T x e1) / det, t = e2.(T x e1) / det and
-      // det = d.(e2 x e1), so every pixel costs three dot products (the same scalar triple
-      // products the general test forms per pixel, grouped once per face). The bounds on u, v
-      // and t are tested on the numerators against |det| (no division for a miss), and
-      // outward.d is -det exactly (e2 x e1 is e1 x e2 negated component by component).
+      // det = d.(e2 x e1) (the same scalar triple products the general test forms per pixel,
+      // grouped once per face). With d = forward + column(x) right + row(y) up, each of the three
+      // dot products is its row's part plus column(x) times a per-face constant: two flops a
+      // pixel. The bounds on u, v and t are tested on the numerators against |det| (no division
+      // for a miss), and outward.d is -det (e2 x e1 is e1 x e2 negated component by component).
       const Vec3 tv = sub(origin_[0], a), qv = cross(tv, e1), n = cross(e2, e1), mv = cross(e2, tv);
       const double t_numerator = dot(e2, qv);
+      const double n_right = dot(right_, n), m_right = dot(right_, mv), q_right = dot(right_, qv);
+      const double n_forward = dot(forward_, n), m_forward = dot(forward_, mv), q_forward = dot(forward_, qv);
+      const double n_up = dot(up_, n), m_up = dot(up_, mv), q_up = dot(up_, qv);
       constexpr double kLow = -kSlack, kHigh = 1 + kSlack;
       for (int y = bb[1]; y <= bb[3]; ++y) {
         const std::size_t row = index(bb[0], y) - static_cast<std::size_t>(bb[0]);
+        const double r = rows_[static_cast<std::size_t>(y - tile_.y0)];
+        const double n_row = n_forward + r * n_up, m_row = m_forward + r * m_up, q_row = q_forward + r * q_up;
         for (int x = bb[0]; x <= bb[2]; ++x) {
           const std::size_t i = row + static_cast<std::size_t>(x);
           if (done_[i]) continue;
-          const Vec3& d = direction_[i];
-          const double det = dot(d, n), un = dot(d, mv), vn = dot(d, qv);
+          const double column = columns_[static_cast<std::size_t>(x - tile_.x0)];
+          const double det = n_row + column * n_right, un = m_row + column * m_right, vn = q_row + column * q_right;
           const double sign = det < 0 ? -1.0 : 1.0, size = sign * det, us = sign * un, vs = sign * vn;
           const bool hit = (size > 0) & (us >= kLow * size) & (us <= kHigh * size) & (vs >= kLow * size) &
                            (us + vs <= kHigh * size) & (sign * t_numerator > 0);
@@ -369,6 +382,8 @@ class FaceBuffer {
   std::size_t pixels_ = 0, remaining_ = 0;
   std::vector<Vec3> origin_, direction_;
   bool common_origin_ = false;  // every ray of the tile starts at the same point (perspective)
+  Vec3 forward_{}, right_{}, up_{};         // the view's ray basis (View::column, View::row)
+  std::vector<double> columns_, rows_;      // per tile column and row
   std::vector<double> norm_;
   std::vector<std::vector<Crossing>> lists_;
   std::vector<PixelSum> sums_;

@@ -190,6 +190,13 @@ class View {
   // Ray through the centre of pixel (x, y), y = 0 the top row: point(t) = origin + t * direction,
   // t = depth in front of the eye.
   void ray(int x, int y, Vec3& origin, Vec3& direction) const;
+  // ray() is, for a perspective camera, direction = forward + column(x) right + row(y) up (an
+  // orthographic one moves the origin by the same amounts instead).
+  double column(int x) const { return ((x + 0.5) / width_ * 2 - 1) * half_width_; }
+  double row(int y) const { return (1 - (y + 0.5) / height_ * 2) * half_height_; }
+  const Vec3& forward() const { return forward_; }
+  const Vec3& right() const { return right_; }
+  const Vec3& up() const { return up_; }
   // Continuous pixel coordinates (x right, y down) and depth of a world point.
   Vec3 project(const Vec3& p) const;
   double depth(const Vec3& p) const;
