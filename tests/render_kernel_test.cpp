@@ -64,11 +64,11 @@ std::filesystem::path scratch(const std::string& name) {
 }  // namespace
 
 TEST(RenderKernel, PsiTermsMatchBruteForceOverGrid) {
-  // 0.03 / 0.05 / 0.0501: either side of the thin-segment series' limit; 1.5e-3, 7.5e-3, 2.5e-2 and
-  // just above: where the series changes its term count.
-  const std::vector<double> values{0,     1e-9,  1e-6,    1e-4, 1e-3, 1.5e-3, 1.515e-3, 7.5e-3, 7.575e-3,
-                                   0.025, 0.02525, 0.03, 0.05, 0.0501, 0.1,  0.5,  1,     2,
-                                   5,     7.99,  8.01,    20,   100,  1e3,    1e4};
+  // 0.15 / 0.2 / 0.202: either side of the thin-segment series' limit; 1.5e-3, 7.5e-3, 2.5e-2, 0.05,
+  // 0.1 and just above: where the series changes its term count.
+  const std::vector<double> values{0,     1e-9,   1e-6,  1e-4, 1e-3, 1.5e-3, 1.515e-3, 7.5e-3, 7.575e-3,
+                                   0.025, 0.02525, 0.03, 0.05, 0.0505, 0.1,  0.101, 0.15,   0.2,
+                                   0.202, 0.5,    1,     2,    5,    7.99,   8.01,     20,     100, 1e3, 1e4};
   std::vector<std::pair<double, double>> pairs;
   for (double a : values)
     for (double b : values) pairs.emplace_back(a, b);

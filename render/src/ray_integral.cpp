@@ -51,13 +51,13 @@ void gauss(const double (&nodes)[N], const double (&weights)[N], double lo, doub
 
 // Thin segments (max(a, b) <= kSeries): with u(t) = a t + c t^2, c = (b - a) / 2, u(1) = f1,
 //   1 - Psi = sum_k (-1)^(k+1) / k! * int u^k,  int u^k = sum_j C(k, j) a^(k-j) c^j / (k + j + 1).
-// Term k is below m^k / k!, so seven terms reach ~1e-13 relative at m <= 0.05, and no term
+// Term k is below m^k / k!, so ten terms reach ~1e-14 relative at m <= 0.2, and no term
 // cancels badly (|c| <= a / 2 or c >= 0). Psi - zeta = (1 - zeta) - (1 - Psi) then: both are
 // O(m) and the first is at most ~3 times the difference (c lies in [-a/2, b/2]), so that loses
 // under two bits where forming either from Psi itself would lose all. No exponential is
 // evaluated: nearly every segment of a fine mesh is thin.
-constexpr double kSeries = 0.05;
-constexpr int kSeriesTerms = 7;  // the most thin_series uses
+constexpr double kSeries = 0.2;
+constexpr int kSeriesTerms = 10;  // the most thin_series uses
 
 struct SeriesWeights {
   double inside[kSeriesTerms + 1][kSeriesTerms + 1]{};  // for 1 - Psi
@@ -132,6 +132,8 @@ PsiTerms thin_series(double a, double b, bool with_zeta, double* opacity = nullp
   if (m <= 1.5e-3) out = thin_series_terms<4>(a, c, f1, one_minus_zeta);
   else if (m <= 7.5e-3) out = thin_series_terms<5>(a, c, f1, one_minus_zeta);
   else if (m <= 2.5e-2) out = thin_series_terms<6>(a, c, f1, one_minus_zeta);
+  else if (m <= 5e-2) out = thin_series_terms<7>(a, c, f1, one_minus_zeta);
+  else if (m <= 0.1) out = thin_series_terms<8>(a, c, f1, one_minus_zeta);
   else out = thin_series_terms<kSeriesTerms>(a, c, f1, one_minus_zeta);
   if (opacity) *opacity = one_minus_zeta;
   if (with_zeta) out.zeta = std::exp(-f1);
@@ -143,8 +145,8 @@ PsiTerms thin_or_moderate(double a, double b, bool with_zeta) {
   if (m <= kSeries) return thin_series(a, b, with_zeta);
   double one_minus_psi = 0, psi_minus_zeta = 0;
   // The integrands are entire with derivatives ~ m^k: the error of an n-point rule scales with
-  // m^(2n), so thin segments need few points (4 points: < 1e-11 relative for m <= 0.05,
-  // 8 points: < 1e-17 for m <= 2); thicker ones use 16 points per piece of exponent change <= 2.
+  // m^(2n): 8 points give < 1e-17 relative for m <= 2; thicker segments use 16 points per piece
+  // of exponent change <= 2.
   if (m <= 2) {
     gauss(kNodes8, kWeights8, 0, 1, a, d, f1, one_minus_psi, psi_minus_zeta);
   } else {
