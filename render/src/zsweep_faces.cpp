@@ -180,14 +180,21 @@ class FaceBuffer {
     const std::size_t k = static_cast<std::size_t>(final_end - list.begin());
     if (k < 2) return false;
     const SegmentIntegrator& integrate = scene.integrator();
+    const ExactKernel* exact = integrate.exact();
     const double cutoff = scene.options().opacity_cutoff;
+    // Locals: the kernel is an opaque call, after which members would be loaded again.
     bool finished = false;
+    PixelSum sum = sums_[i];
+    const double norm = norm_[i];
+    const Crossing* c = list.data();
     for (std::size_t j = 0; j + 1 < k && !finished; ++j) {
-      if (sums_[i].alpha >= cutoff) finished = true;
-      else if (!list[j].exit && !zero_.covers(list[j].s, list[j + 1].s))  // invisible: adds exactly nothing
-        sums_[i].add(integrate(list[j].s, list[j + 1].s, (list[j + 1].t - list[j].t) * norm_[i]));
+      if (sum.alpha >= cutoff) finished = true;
+      else if (!c[j].exit && !zero_.covers(c[j].s, c[j + 1].s))  // invisible: adds exactly nothing
+        sum.add(exact ? (*exact)(c[j].s, c[j + 1].s, (c[j + 1].t - c[j].t) * norm)
+                      : integrate(c[j].s, c[j + 1].s, (c[j + 1].t - c[j].t) * norm));
     }
-    if (finished || sums_[i].alpha >= cutoff) {
+    sums_[i] = sum;
+    if (finished || sum.alpha >= cutoff) {
       done_[i] = 1;
       --remaining_;
       if (list.capacity() > 4 * kListCap) release(list);
