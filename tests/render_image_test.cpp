@@ -110,6 +110,17 @@ TEST_F(RenderImage, SameImageForEveryTiling) {
   EXPECT_EQ(images[0].rgba, images[2].rgba);
   EXPECT_EQ(reads[0], reader.info().metacells);  // one tile sees every meta-cell once
   EXPECT_GT(reads[2], reads[0]);                 // small tiles re-read neighbours
+  // One-pixel tiles: each tile's rays share their origin, for an orthographic view too.
+  mr::Camera ortho = mr::default_camera(reader.info().bounds);
+  ortho.orthographic = true;
+  const mr::View oview(ortho, 24, 20);
+  mr::RenderOptions whole, pixels;
+  whole.tiles_x = whole.tiles_y = 1;
+  pixels.tiles_x = 24;
+  pixels.tiles_y = 20;
+  mr::TileStats whole_stats, pixel_stats;
+  EXPECT_EQ(mr::render_tiles(reader, 0, tf, oview, whole, whole_stats).rgba,
+            mr::render_tiles(reader, 0, tf, oview, pixels, pixel_stats).rgba);
 }
 
 TEST_F(RenderImage, InvisibleRangeIsNeverRead) {

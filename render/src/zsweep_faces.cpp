@@ -89,8 +89,9 @@ class FaceBuffer {
         view.ray(x, y, origin_[i], direction_[i]);
         norm_[i] = std::sqrt(dot(direction_[i], direction_[i]));
       }
-    common_origin_ = n > 0 && std::all_of(origin_.begin(), origin_.begin() + static_cast<std::ptrdiff_t>(n),
-                                           [&](const Vec3& o) { return o == origin_[0]; });
+    // Perspective rays start at the eye. (An orthographic one-pixel tile has one origin too, but
+    // taking the other path there would make its pixel depend on the tiling.)
+    common_origin_ = n > 0 && !view.orthographic();
     forward_ = view.forward();
     right_ = view.right();
     up_ = view.up();

@@ -198,6 +198,7 @@ class View {
   const Vec3& forward() const { return forward_; }
   const Vec3& right() const { return right_; }
   const Vec3& up() const { return up_; }
+  bool orthographic() const { return camera_.orthographic; }
   // Continuous pixel coordinates (x right, y down) and depth of a world point.
   Vec3 project(const Vec3& p) const;
   double depth(const Vec3& p) const;
