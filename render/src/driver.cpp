@@ -207,31 +207,6 @@ TileSchedule make_schedule(const Job& job, int renderers, bool fixed) {
                       std::clamp(job.render.tiles_y, 1, std::max(job.height, 1)), renderers, fixed);
 }
 
-// Renders tiles of the view into `image` while the schedule has any for `renderer`. A tile's
-// result lands in its own pixels only, so several renderers may fill one image.
-void render_scheduled(TileRenderer& renderer, int renderer_id, int view, TileSchedule& schedule, std::mutex& lock,
-                      Image& image, std::vector<TileRecord>& records, double& busy) {
-  for (;;) {
-    int tile = -1;
-    {
-      const std::lock_guard<std::mutex> hold(lock);
-      tile = schedule.next(renderer_id);
-    }
-    if (tile < 0) return;
-    const auto start = Clock::now();
-    TileRecord r;
-    r.view = view;
-    r.tile = tile;
-    r.worker = 0;
-    r.box = renderer.tile(static_cast<std::size_t>(tile));
-    renderer.render(static_cast<std::size_t>(tile), image, r.stats);
-    r.seconds = seconds_since(start);
-    busy += r.seconds;
-    const std::lock_guard<std::mutex> hold(lock);
-    records.push_back(r);
-  }
-}
-
 void write_outputs(const Job& job, int view, const Image& image) {
   const int n = job.opt.views;
   if (!job.opt.output.empty()) write_png(image, view_name(job.opt.output, view, n), job.background, job.opt.alpha);
@@ -405,20 +380,10 @@ void worker_all(const Job& job, TileRenderer& renderer, double& busy, int& tiles
   }
 }
 
-// Serial: one rank renders every tile (or the reference image), in the schedule's order.
-Image serial_view(const Job& job, int view, format::ContainerReader& reader, TileRenderer& renderer,
-                  std::vector<TileRecord>& records) {
-  const View v(job.cameras[static_cast<std::size_t>(view)], job.width, job.height);
-  if (job.opt.reference) return render_reference(reader, job.field, job.tf, v);
-  renderer.set_view(v);
-  Image image = blank(job.width, job.height);
-  TileSchedule schedule = make_schedule(job, 1, false);
-  std::mutex lock;
-  double busy = 0;
-  render_scheduled(renderer, 0, view, schedule, lock, image, records, busy);
-  return image;
+// The reference image of one view (rank 0 alone).
+Image reference_view(const Job& job, int view, format::ContainerReader& reader) {
+  return render_reference(reader, job.field, job.tf, View(job.cameras[static_cast<std::size_t>(view)], job.width, job.height));
 }
-
 
 void write_stats(const Job& job, const std::vector<TileRecord>& records, const nlohmann::json& workers,
                  const nlohmann::json& phases, int ranks) {
@@ -541,18 +506,18 @@ int render_all(const Job& job, int rank, int ranks, std::vector<TileRecord>& rec
   double busy = 0;
   int tiles_done = 0;
   double render_seconds = 0, write_seconds = 0;
-  if (!parallel) {
+  if (job.opt.reference) {
     for (int v = 0; v < job.opt.views && rank == 0; ++v) {
       start = Clock::now();
-      const Image image = serial_view(job, v, *reader, *renderer, records);
+      const Image image = reference_view(job, v, *reader);
       render_seconds += seconds_since(start);
       start = Clock::now();
       write_outputs(job, v, image);
       write_seconds += seconds_since(start);
     }
-  } else if (rank == 0) {
+  } else if (rank == 0) {  // with one rank, the host renders every tile itself
     start = Clock::now();
-    host_all(job, ranks, *renderer, records, busy, write_seconds);
+    host_all(job, parallel ? ranks : 1, *renderer, records, busy, write_seconds);
     render_seconds = seconds_since(start) - write_seconds;  // writing overlapped the workers' tiles
   } else {
     worker_all(job, *renderer, busy, tiles_done);
