@@ -207,6 +207,8 @@ TileSchedule make_schedule(const Job& job, int renderers, bool fixed) {
                       std::clamp(job.render.tiles_y, 1, std::max(job.height, 1)), renderers, fixed);
 }
 
+View view_of(const Job& job, int view) { return View(job.cameras[static_cast<std::size_t>(view)], job.width, job.height); }
+
 void write_outputs(const Job& job, int view, const Image& image) {
   const int n = job.opt.views;
   if (!job.opt.output.empty()) write_png(image, view_name(job.opt.output, view, n), job.background, job.opt.alpha);
@@ -284,7 +286,7 @@ void host_all(const Job& job, int ranks, TileRenderer& own, std::vector<TileReco
           if (next[0] < 0) return;
           image = &image_of(next[0]);
         }
-        if (next[0] != current) own.set_view(View(job.cameras[static_cast<std::size_t>(next[0])], job.width, job.height));
+        if (next[0] != current) own.set_view(view_of(job, next[0]));
         current = next[0];
         const auto start = Clock::now();
         TileRecord r;
@@ -363,7 +365,7 @@ void worker_all(const Job& job, TileRenderer& renderer, double& busy, int& tiles
       for (; pending > 0; --pending) MPI_Recv(assign.data(), 2, MPI_INT, 0, kTagAssign, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
       return;
     }
-    if (view != current) renderer.set_view(View(job.cameras[static_cast<std::size_t>(view)], job.width, job.height));
+    if (view != current) renderer.set_view(view_of(job, view));
     current = view;
     const auto start = Clock::now();
     TileStats stats;
@@ -382,7 +384,7 @@ void worker_all(const Job& job, TileRenderer& renderer, double& busy, int& tiles
 
 // The reference image of one view (rank 0 alone).
 Image reference_view(const Job& job, int view, format::ContainerReader& reader) {
-  return render_reference(reader, job.field, job.tf, View(job.cameras[static_cast<std::size_t>(view)], job.width, job.height));
+  return render_reference(reader, job.field, job.tf, view_of(job, view));
 }
 
 void write_stats(const Job& job, const std::vector<TileRecord>& records, const nlohmann::json& workers,

@@ -181,7 +181,6 @@ class FaceBuffer {
     const std::size_t k = static_cast<std::size_t>(final_end - list.begin());
     if (k < 2) return false;
     const SegmentIntegrator& integrate = scene.integrator();
-    const ExactKernel* exact = integrate.exact();
     const double cutoff = scene.options().opacity_cutoff;
     // Locals: the kernel is an opaque call, after which members would be loaded again.
     bool finished = false;
@@ -191,8 +190,7 @@ class FaceBuffer {
     for (std::size_t j = 0; j + 1 < k && !finished; ++j) {
       if (sum.alpha >= cutoff) finished = true;
       else if (!c[j].exit && !zero_.covers(c[j].s, c[j + 1].s))  // invisible: adds exactly nothing
-        sum.add(exact ? (*exact)(c[j].s, c[j + 1].s, (c[j + 1].t - c[j].t) * norm)
-                      : integrate(c[j].s, c[j + 1].s, (c[j + 1].t - c[j].t) * norm));
+        sum.add(integrate(c[j].s, c[j + 1].s, (c[j + 1].t - c[j].t) * norm));
     }
     sums_[i] = sum;
     if (finished || sum.alpha >= cutoff) {

@@ -127,14 +127,10 @@ class SegmentIntegrator {
  public:
   SegmentIntegrator(const TransferFunction& tf, IntegrationKernel kernel, int preint_size);
   IntegrationKernel kernel() const { return kernel_; }
-  const ExactKernel* exact() const { return exact_.get(); }  // null unless the kernel is exact
   Segment operator()(double s_front, double s_back, double length) const {
-    switch (kernel_) {
-      case IntegrationKernel::midpoint: return integrate_midpoint(*tf_, s_front, s_back, length);
-      case IntegrationKernel::preintegrated: return table_->lookup(s_front, s_back, length);
-      case IntegrationKernel::exact: break;
-    }
-    return (*exact_)(s_front, s_back, length);
+    if (exact_) return (*exact_)(s_front, s_back, length);  // the default (exact_ is set for it alone)
+    if (table_) return table_->lookup(s_front, s_back, length);
+    return integrate_midpoint(*tf_, s_front, s_back, length);
   }
 
  private:
